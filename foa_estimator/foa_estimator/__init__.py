@@ -1,0 +1,1 @@
+"""foa_estimator: the FOA measurement model, the rolling-horizon estimators and their node."""

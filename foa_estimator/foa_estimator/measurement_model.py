@@ -1,0 +1,306 @@
+"""The estimator's FOA measurement model: eq. 9, its Jacobians, the noise of eqs. 11-12, and
+the window Fisher information and Cramer-Rao lower bound of eqs. 13 and 16.
+
+Pure numpy, no rclpy: the estimator node and the planner call this, and so do the fast
+experiment path and the tests. It is the estimator's *model* of the channel (nominal sound
+speed, no propagation delay); the simulator's truth channel lives in `usv_sim` and is separate
+code on purpose (../shared/design/model.md, "Truth versus estimator model").
+
+Conventions: frame `enu`; the AUV state is [p_u, v_u] (see state_layout); e is the unit vector
+from the AUV to the USV; v_u_perp = v_u . e (AUV toward the USV), v_s_perp = v_s . e (USV away
+from the AUV). Every function broadcasts over leading dimensions: positions and velocities are
+arrays of shape (..., 3).
+
+Guards, never a silent NaN: non-finite inputs, coincident AUV and USV (distance below
+MIN_DISTANCE, where the direction e is undefined) and radial AUV speeds within
+MIN_DENOMINATOR_FRACTION of the sound speed raise MeasurementModelError with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from foa_estimator.state_layout import POSITION, STATE_DIM, VELOCITY, Z
+
+#: Below this AUV-USV distance [m] the propagation direction is undefined.
+MIN_DISTANCE = 1e-6
+#: c - v_u_perp must stay above this fraction of c (a source near the speed of sound).
+MIN_DENOMINATOR_FRACTION = 1e-3
+#: Paper defaults for eqs. 11-12.
+DEFAULT_K_E_DB = -100.0
+DEFAULT_REFERENCE_DISTANCE = 1.0
+DEFAULT_PATH_LOSS_EXPONENT = 2.0
+#: Equilibrated FIM condition number above which the window counts as unobservable.
+DEFAULT_MAX_CONDITION = 1e12
+
+
+class MeasurementModelError(ValueError):
+    """Raised for inputs on which the FOA model is undefined (with the reason)."""
+
+
+def _check_finite(**arrays):
+    for name, value in arrays.items():
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise MeasurementModelError(f"{name} has non-finite entries: {arr[~np.isfinite(arr)][:4]}")
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The propagation geometry of one or many AUV-USV pairs (arrays broadcast together)."""
+
+    distance: np.ndarray   # l [m], shape (...)
+    direction: np.ndarray  # e, unit vector AUV -> USV, shape (..., 3)
+    usv_radial: np.ndarray  # v_s_perp [m/s]
+    auv_radial: np.ndarray  # v_u_perp [m/s]
+
+
+def geometry(p_u, v_u, p_s, v_s) -> Geometry:
+    """Distance, direction and radial speeds; raises on coincident vehicles or NaN input."""
+    p_u, v_u, p_s, v_s = (np.asarray(a, dtype=float) for a in (p_u, v_u, p_s, v_s))
+    _check_finite(p_u=p_u, v_u=v_u, p_s=p_s, v_s=v_s)
+    delta = p_s - p_u
+    distance = np.linalg.norm(delta, axis=-1)
+    if np.any(distance < MIN_DISTANCE):
+        raise MeasurementModelError(
+            f"AUV and USV closer than {MIN_DISTANCE} m: the propagation direction is undefined")
+    direction = delta / distance[..., None]
+    return Geometry(distance, direction,
+                    np.einsum("...i,...i->...", v_s, direction),
+                    np.einsum("...i,...i->...", v_u, direction))
+
+
+def _terms(geo: Geometry, c0):
+    c0 = np.asarray(c0, dtype=float)
+    _check_finite(c0=c0)
+    if np.any(c0 <= 0):
+        raise MeasurementModelError(f"sound speed must be positive, got {c0}")
+    a = c0 - geo.usv_radial
+    b = c0 - geo.auv_radial
+    if np.any(b < MIN_DENOMINATOR_FRACTION * c0):
+        raise MeasurementModelError(
+            "AUV radial speed too close to the sound speed (c0 - v_u_perp = "
+            f"{np.min(b):.6g} m/s): the Doppler model is singular there")
+    return a, b
+
+
+def foa(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
+    """Frequency of arrival g = f0 (c0 - v_s_perp) / (c0 - v_u_perp) [Hz] (eq. 9)."""
+    _check_finite(f0=f0)
+    geo = geometry(p_u, v_u, p_s, v_s)
+    a, b = _terms(geo, c0)
+    return np.asarray(f0, dtype=float) * a / b
+
+
+def foa_jacobian(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
+    """dg/dx_u, shape (..., 6) in state order [dp_u, dv_u] [Hz/m, Hz/(m/s)].
+
+    dg/dv_u = f0 a / b^2 e and dg/dp_u = f0 (I - e e') (b v_s - a v_u) / (l b^2), with
+    a = c0 - v_s_perp and b = c0 - v_u_perp (model.md).
+    """
+    _check_finite(f0=f0)
+    geo = geometry(p_u, v_u, p_s, v_s)
+    a, b = _terms(geo, c0)
+    f0 = np.asarray(f0, dtype=float)
+    e = geo.direction
+    v_u = np.asarray(v_u, dtype=float)
+    v_s = np.asarray(v_s, dtype=float)
+    w = b[..., None] * v_s - a[..., None] * v_u
+    # (I - e e') w without forming the projector.
+    w_perp = w - np.einsum("...i,...i->...", e, w)[..., None] * e
+    jac = np.empty(np.broadcast_shapes(e.shape[:-1] + (STATE_DIM,)), dtype=float)
+    jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
+    jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
+    return jac
+
+
+def foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0):
+    """Sensitivities to what the estimator knows only roughly.
+
+    Returns (dg/dv_s, shape (..., 3) [Hz/(m/s)]; dg/dc, shape (...) [Hz/(m/s)]).
+    """
+    _check_finite(f0=f0)
+    geo = geometry(p_u, v_u, p_s, v_s)
+    a, b = _terms(geo, c0)
+    f0 = np.asarray(f0, dtype=float)
+    dg_dvs = -(f0 / b)[..., None] * geo.direction
+    dg_dc = f0 * (b - a) / b ** 2
+    return dg_dvs, dg_dc
+
+
+def propagated_foa_variance(p_u, v_u, p_s, v_s, f0, c0, usv_velocity_cov, sound_speed_var):
+    """First-order FOA variance [Hz^2] from USV-velocity (GPS) and sound-speed uncertainty.
+
+    usv_velocity_cov: (..., 3, 3) [m^2/s^2]; sound_speed_var: sigma_c^2 [m^2/s^2].
+    This is added to the acoustic noise of eqs. 11-12 (model.md recommends it: the GPS
+    velocity error dominates sigma(l)).
+    """
+    dg_dvs, dg_dc = foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0)
+    cov = np.asarray(usv_velocity_cov, dtype=float)
+    var_c = np.asarray(sound_speed_var, dtype=float)
+    _check_finite(usv_velocity_cov=cov, sound_speed_var=var_c)
+    if np.any(var_c < 0):
+        raise MeasurementModelError("sound speed variance must be >= 0")
+    return np.einsum("...i,...ij,...j->...", dg_dvs, cov, dg_dvs) + dg_dc ** 2 * var_c
+
+
+def thorp_absorption_db_per_km(frequency_hz) -> np.ndarray:
+    """Thorp's absorption coefficient L(f) [dB/km], f in Hz (converted to kHz inside)."""
+    f = np.asarray(frequency_hz, dtype=float) / 1000.0
+    _check_finite(frequency=f)
+    if np.any(f <= 0):
+        raise MeasurementModelError("carrier frequency must be positive")
+    f2 = f * f
+    return 0.11 * f2 / (1.0 + f2) + 44.0 * f2 / (4100.0 + f2) + 2.75e-4 * f2 + 0.003
+
+
+def foa_noise_variance_db(distance, f0, k_e_db=DEFAULT_K_E_DB,
+                          reference_distance=DEFAULT_REFERENCE_DISTANCE,
+                          path_loss_exponent=DEFAULT_PATH_LOSS_EXPONENT) -> np.ndarray:
+    """sigma^2(l) in dB(Hz^2) (eqs. 11-12): K_E + 10 beta log10(l/l0) + (l - l0) L(f0) / 1000."""
+    distance = np.asarray(distance, dtype=float)
+    _check_finite(distance=distance)
+    if np.any(distance <= 0):
+        raise MeasurementModelError("propagation distance must be positive")
+    return (k_e_db + 10.0 * path_loss_exponent * np.log10(distance / reference_distance)
+            + (distance - reference_distance) / 1000.0 * thorp_absorption_db_per_km(f0))
+
+
+def foa_noise_variance(distance, f0, **kwargs) -> np.ndarray:
+    """sigma^2(l) [Hz^2], the linear value of foa_noise_variance_db."""
+    return 10.0 ** (foa_noise_variance_db(distance, f0, **kwargs) / 10.0)
+
+
+def transition(dt) -> np.ndarray:
+    """Constant-velocity transition Phi(dt) = [[I, dt I], [0, I]], shape (..., 6, 6).
+
+    dt < 0 propagates backwards: Phi(-k T0) is the paper's B^k (eq. 13).
+    """
+    dt = np.asarray(dt, dtype=float)
+    phi = np.broadcast_to(np.eye(STATE_DIM), dt.shape + (STATE_DIM, STATE_DIM)).copy()
+    for axis in range(3):
+        phi[..., axis, 3 + axis] = dt
+    return phi
+
+
+def window_states(x_u, dt) -> np.ndarray:
+    """The AUV states at the window's measurement times, x(t_i + dt_k) = Phi(dt_k) x(t_i).
+
+    x_u: (..., 6) state at the window's reference time; dt: (..., N) offsets [s] (<= 0 for a
+    past window). Returns (..., N, 6).
+    """
+    x_u = np.asarray(x_u, dtype=float)
+    dt = np.asarray(dt, dtype=float)
+    states = np.repeat(x_u[..., None, :], dt.shape[-1], axis=-2)
+    states = np.broadcast_to(states, np.broadcast_shapes(states.shape, dt.shape + (STATE_DIM,))).copy()
+    states[..., POSITION] += dt[..., None] * states[..., VELOCITY]
+    return states
+
+
+def window_jacobian(x_u, dt, p_s, v_s, f0, c0) -> np.ndarray:
+    """H_k = dg/dx(t_k) Phi(dt_k), the window's FOA rows w.r.t. x_u(t_i); shape (..., N, 6)."""
+    states = window_states(x_u, dt)
+    jac = foa_jacobian(states[..., POSITION], states[..., VELOCITY], p_s, v_s, f0, c0)
+    # Right-multiplying by Phi(dt) adds dt * dg/dp to the velocity columns.
+    jac[..., VELOCITY] += np.asarray(dt, dtype=float)[..., None] * jac[..., POSITION]
+    return jac
+
+
+def depth_row(dt_depth) -> np.ndarray:
+    """Row(s) of the depth measurement z(t_i + dt) = z + dt vz w.r.t. x_u(t_i); shape (..., 6)."""
+    dt_depth = np.asarray(dt_depth, dtype=float)
+    row = np.zeros(dt_depth.shape + (STATE_DIM,))
+    row[..., Z] = 1.0
+    row[..., 3 + Z] = dt_depth
+    return row
+
+
+def fisher_information(x_u, dt, p_s, v_s, f0, c0, foa_variance, depth_dt=(), depth_variance=None):
+    """Window Fisher information J [6x6] of N FOA measurements plus depth reports.
+
+    J = sum_k H_k' H_k / sigma_k^2 + sum_d h_d' h_d / sigma_z^2, with H_k the FOA Jacobian at
+    the k-th measurement w.r.t. the state at the reference time (eq. 13 propagation).
+    foa_variance: (..., N) variances [Hz^2] of each FOA (acoustic noise, plus any propagated
+    nuisance variance); depth_dt: (..., D) depth sample times relative to the reference time;
+    depth_variance: sigma_z^2 [m^2], scalar or (..., D).
+    Returns (..., 6, 6).
+    """
+    foa_variance = np.asarray(foa_variance, dtype=float)
+    _check_finite(foa_variance=foa_variance)
+    if np.any(foa_variance <= 0):
+        raise MeasurementModelError("FOA variances must be positive")
+    h = window_jacobian(x_u, dt, p_s, v_s, f0, c0)
+    info = np.einsum("...ki,...k,...kj->...ij", h, 1.0 / foa_variance, h)
+    depth_dt = np.asarray(depth_dt, dtype=float)
+    if depth_dt.size:
+        if depth_variance is None:
+            raise MeasurementModelError("depth_variance is required with depth reports")
+        depth_variance = np.asarray(depth_variance, dtype=float)
+        _check_finite(depth_dt=depth_dt, depth_variance=depth_variance)
+        if np.any(depth_variance <= 0):
+            raise MeasurementModelError("depth variance must be positive")
+        rows = depth_row(depth_dt)
+        weights = np.broadcast_to(1.0 / depth_variance, depth_dt.shape)
+        info = info + np.einsum("...ki,...k,...kj->...ij", rows, weights, rows)
+    return info
+
+
+@dataclass(frozen=True)
+class CrlbResult:
+    """Outcome of inverting a Fisher information matrix.
+
+    bound: diag(J^-1) [m^2, m^2/s^2], +inf where unobservable (never NaN);
+    observable: whether J had full rank and an acceptable condition number;
+    rank: numerical rank; condition: condition number of the equilibrated J (inf if singular);
+    reason: empty if observable, else why not.
+    """
+
+    bound: np.ndarray
+    observable: np.ndarray
+    rank: np.ndarray
+    condition: np.ndarray
+    reason: object
+
+
+def crlb(info, max_condition=DEFAULT_MAX_CONDITION) -> CrlbResult:
+    """CRLB b = diag(J^-1) (eq. 16), refusing singular or ill-conditioned J.
+
+    J is equilibrated first (D^-1/2 J D^-1/2 with D = diag J), so the condition number does not
+    depend on the units of position and velocity. Broadcasts over leading dimensions.
+    """
+    info = np.asarray(info, dtype=float)
+    if info.shape[-2:] != (STATE_DIM, STATE_DIM):
+        raise MeasurementModelError(f"FIM must be (..., 6, 6), got {info.shape}")
+    _check_finite(fisher_information=info)
+    info = 0.5 * (info + np.swapaxes(info, -1, -2))
+    diag = np.diagonal(info, axis1=-2, axis2=-1)
+    positive = np.all(diag > 0, axis=-1)
+    scale = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+    equilibrated = info * scale[..., :, None] * scale[..., None, :]
+    eig = np.linalg.eigvalsh(equilibrated)
+    largest = eig[..., -1]
+    tol = STATE_DIM * np.finfo(float).eps * np.maximum(largest, np.finfo(float).tiny)
+    rank = np.where(positive, np.sum(eig > tol[..., None], axis=-1), np.sum(diag > 0, axis=-1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        condition = np.where(eig[..., 0] > tol, largest / eig[..., 0], np.inf)
+    condition = np.where(positive, condition, np.inf)
+    observable = positive & (rank == STATE_DIM) & (condition <= max_condition)
+    bound = np.full(info.shape[:-1], np.inf)
+    if np.any(observable):
+        sel = observable
+        inv_eq = np.linalg.inv(equilibrated[sel])
+        s = scale[sel]
+        bound[sel] = np.diagonal(inv_eq, axis1=-2, axis2=-1) * s * s
+    if observable.ndim == 0:
+        if bool(observable):
+            reason = ""
+        elif rank < STATE_DIM:
+            reason = f"Fisher information has rank {int(rank)} < {STATE_DIM}: state not observable"
+        else:
+            reason = (f"Fisher information ill-conditioned (condition {float(condition):.3g} "
+                      f"> {max_condition:.3g}): state not observable")
+    else:
+        reason = np.where(observable, "", "rank-deficient or ill-conditioned")
+    return CrlbResult(bound, observable, rank, condition, reason)

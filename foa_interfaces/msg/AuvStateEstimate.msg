@@ -1,0 +1,32 @@
+# Estimate of the AUV's 3-D position and velocity, made at the USV from FOA, depth and GPS.
+# Not ground truth, and not a pose: no orientation is estimated.
+# header.stamp: the time the estimate refers to (the reception stamp of the newest FOA used).
+# header.frame_id: "enu", the local tangent plane at the node's `datum` (x east, y north, z up);
+# the AUV's z is -depth.
+
+std_msgs/Header header
+
+# Status values for `status`.
+uint8 STATUS_INITIALIZING = 0   # not enough measurements yet, or initial search running
+uint8 STATUS_TRACKING = 1       # estimate from a full window, innovations consistent
+uint8 STATUS_DEGRADED = 2       # estimate propagated or partly observed (gap, rejections, ambiguity)
+uint8 STATUS_LOST = 3           # estimate no longer trustworthy; re-initialising
+uint8 status
+
+string method                   # estimator that produced this, e.g. "rolling_sequential_ekf"
+
+geometry_msgs/Point position    # [m], enu
+geometry_msgs/Vector3 velocity  # [m/s], enu
+
+# Covariance of [x y z vx vy vz], row-major 6x6 [m^2, m^2/s, m^2/s^2].
+# An entry of -1 in covariance[0] means "unknown" (only while STATUS_INITIALIZING).
+float64[36] covariance
+
+# Cramer-Rao lower bound of the current window: diagonal of the inverse Fisher information of
+# the N FOA measurements plus depth, order [x y z vx vy vz] [m^2, m^2/s^2].
+# All entries -1 when the window is unobservable (singular or ill-conditioned FIM).
+float64[6] crlb
+
+uint32 num_foa_used             # FOA measurements in the window behind this estimate
+uint32 num_depth_used           # depth reports used in this update
+float64 normalized_innovation_squared  # NIS of the newest FOA innovation [-]; NaN if none

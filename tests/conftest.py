@@ -1,0 +1,49 @@
+"""Shared test set-up: the built workspace, a private DDS domain on loopback, and a fresh
+rclpy context per ROS test.
+
+The suite runs against the colcon install space (ros2_ws/install), never against source paths
+patched in by hand: run it through `make test`, or `source ros2_ws/env.sh` first.
+"""
+
+import os
+import pathlib
+
+import pytest
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
+INSTALL_SPACE = REPO_ROOT / "ros2_ws" / "install"
+
+# DDS stays on loopback, in a domain of this test run's own (bag-free tests may run beside
+# other ROS processes on the machine).
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", os.environ.get("FOA_TEST_DOMAIN_ID", str(1 + os.getpid() % 100)))
+TEST_DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
+
+
+def pytest_sessionstart(session):
+    try:
+        import foa_estimator
+        import foa_interfaces.msg  # noqa: F401
+    except ImportError as exc:  # pragma: no cover - environment problem, not a test
+        raise pytest.UsageError(
+            f"the workspace is not on the path ({exc}); run `make test`, or `scripts/setup.sh` "
+            "then `source ros2_ws/env.sh`") from exc
+    origin = pathlib.Path(foa_estimator.__file__).resolve()
+    if INSTALL_SPACE.resolve() not in origin.parents:
+        raise pytest.UsageError(
+            f"foa_estimator is imported from {origin}, not from the built workspace "
+            f"{INSTALL_SPACE}; source ros2_ws/env.sh (tests run against the install space)")
+
+
+@pytest.fixture
+def ros_context():
+    """A fresh, initialised rclpy Context for one test, shut down afterwards."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context, domain_id=TEST_DOMAIN_ID)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

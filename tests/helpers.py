@@ -1,0 +1,35 @@
+"""Small helpers shared by tests (importable as `helpers` since tests/ is on sys.path)."""
+
+import time
+
+import numpy as np
+import pytest
+
+
+def central_difference(fun, x, rel_step=1e-3):
+    """Fourth-order central finite-difference Jacobian of fun: R^n -> R^m at x, shape (m, n).
+
+    The five-point stencil keeps truncation error far below 1e-6 at a step large enough that
+    round-off (FOA values ~1e4 Hz) stays small too.
+    """
+    x = np.asarray(x, dtype=float)
+    columns = []
+    for i in range(x.size):
+        h = rel_step * max(1.0, abs(x[i]))
+
+        def at(offset):
+            shifted = x.copy()
+            shifted[i] += offset
+            return np.asarray(fun(shifted), dtype=float)
+
+        columns.append((-at(2 * h) + 8 * at(h) - 8 * at(-h) + at(-2 * h)) / (12 * h))
+    return np.stack(columns, axis=-1)
+
+
+def spin_until(executor, predicate, timeout_s, message):
+    """Spin `executor` until predicate() is true; fail with `message` after timeout_s."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout_s} s: {message}")
+        executor.spin_once(timeout_sec=0.05)

@@ -1,0 +1,82 @@
+"""The CRLB refuses to invert an unobservable window and inverts an observable one."""
+
+import numpy as np
+import pytest
+
+from foa_estimator import measurement_model as mm
+
+F0, C0 = 10000.0, 1500.0
+
+
+def _circle_window(n, t0=3.0, radius=80.0):
+    dt = -t0 * np.arange(n)[::-1]
+    ang = 0.05 * np.arange(n)
+    p_s = np.stack([radius * np.cos(ang), radius * np.sin(ang), np.zeros(n)], axis=-1)
+    v_s = np.stack([-np.sin(ang), np.cos(ang), np.zeros(n)], axis=-1) * radius * 0.05 / t0
+    x_u = np.array([10.0, -20.0, -100.0, 2.0, 0.5, 0.0])
+    return x_u, dt, p_s, v_s
+
+
+def test_observable_window_gives_finite_bound():
+    x_u, dt, p_s, v_s = _circle_window(8)
+    info = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(8, 1e-6), [0.0], 0.01)
+    result = mm.crlb(info)
+    assert result.observable and result.rank == 6 and result.reason == ""
+    assert np.all(np.isfinite(result.bound)) and np.all(result.bound > 0)
+    # The FIM mixes units (Hz/m and Hz/(m/s)); the plain inverse loses ~6 digits to its
+    # condition number, the equilibrated one does not, so compare loosely here.
+    np.testing.assert_allclose(result.bound, np.diag(np.linalg.inv(info)), rtol=1e-4)
+    assert result.condition < 1e12
+
+
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_fewer_than_six_measurements_is_rank_deficient(n):
+    x_u, dt, p_s, v_s = _circle_window(n)
+    info = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(n, 1e-6))
+    assert np.linalg.matrix_rank(info) < 6
+    result = mm.crlb(info)
+    assert not result.observable
+    assert result.rank < 6
+    assert "not observable" in result.reason
+    assert np.all(np.isinf(result.bound))
+
+
+def test_four_foa_plus_depth_is_rank_deficient():
+    x_u, dt, p_s, v_s = _circle_window(4)
+    info = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(4, 1e-6), [0.0], 0.01)
+    assert not mm.crlb(info).observable
+
+
+def test_degenerate_geometry_is_unobservable():
+    # Both vehicles at rest: the FOA never departs from f0 and carries no position information.
+    n = 8
+    dt = -3.0 * np.arange(n)[::-1]
+    p_s = np.tile([50.0, 0.0, 0.0], (n, 1))
+    v_s = np.zeros((n, 3))
+    x_u = np.array([0.0, 0.0, -100.0, 0.0, 0.0, 0.0])
+    info = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(n, 1e-6), [0.0], 0.01)
+    result = mm.crlb(info)
+    assert not result.observable and result.rank < 6
+    assert np.all(np.isinf(result.bound))
+
+
+def test_ill_conditioned_window_is_reported():
+    x_u, dt, p_s, v_s = _circle_window(8)
+    info = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(8, 1e-6), [0.0], 0.01)
+    result = mm.crlb(info, max_condition=1.0)
+    assert not result.observable and "ill-conditioned" in result.reason
+
+
+def test_crlb_batch_marks_each_window():
+    good = _circle_window(8)
+    x_u, dt, p_s, v_s = good
+    info_good = mm.fisher_information(x_u, dt, p_s, v_s, F0, C0, np.full(8, 1e-6), [0.0], 0.01)
+    info = np.stack([info_good, np.zeros((6, 6))])
+    result = mm.crlb(info)
+    assert result.observable.tolist() == [True, False]
+    assert np.all(np.isfinite(result.bound[0])) and np.all(np.isinf(result.bound[1]))
+
+
+def test_nan_fim_raises():
+    with pytest.raises(mm.MeasurementModelError):
+        mm.crlb(np.full((6, 6), np.nan))

@@ -1,0 +1,77 @@
+"""The workspace builds from a clean tree, and the set-up script refuses a machine without its
+prerequisites with a clear message (not a CMake trace)."""
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+SETUP = REPO / "scripts" / "setup.sh"
+VENV_BIN = REPO / ".venv" / "bin"
+
+
+def test_workspace_builds_from_clean_tree(tmp_path):
+    """colcon builds every package of the source tree into fresh build/install folders."""
+    build, install = tmp_path / "build", tmp_path / "install"
+    env = dict(os.environ)
+    result = subprocess.run(
+        [str(VENV_BIN / "colcon"), "--log-base", str(tmp_path / "log"), "build",
+         "--base-paths", str(REPO / "ros2_ws" / "src"),
+         "--build-base", str(build), "--install-base", str(install),
+         "--event-handlers", "console_direct-",
+         "--cmake-args", f"-DPython3_EXECUTABLE={VENV_BIN / 'python'}", "-DBUILD_TESTING=OFF"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    packages = sorted(p.name for p in install.iterdir() if p.is_dir())
+    source_packages = sorted(p.name for p in (REPO / "ros2_ws" / "src").iterdir())
+    assert packages == source_packages
+    # The generated Python message module imports from the fresh install space.
+    check = subprocess.run(
+        [sys.executable, "-c", "import foa_interfaces.msg as m; print(m.FoaMeasurement.__module__)"],
+        env={**env, "PYTHONPATH": str(install / "foa_interfaces" / "lib" / "python3.11" / "site-packages"),
+             "LD_LIBRARY_PATH": f"{install / 'foa_interfaces' / 'lib'}:{env.get('LD_LIBRARY_PATH', '')}"},
+        capture_output=True, text=True, timeout=60)
+    assert check.returncode == 0, check.stderr
+
+
+def _bin_without(tmp_path, missing):
+    """A PATH holding only the tools the script's first checks use, minus `missing`."""
+    bindir = tmp_path / "bin"
+    bindir.mkdir()
+    base_python = pathlib.Path(sys.base_prefix) / "bin" / f"python{sys.version_info[0]}.{sys.version_info[1]}"
+    tools = {"python3": str(base_python), "cmake": shutil.which("cmake"), "make": shutil.which("make"),
+             "cc": shutil.which("cc"), "c++": shutil.which("c++")}
+    for name in ("dirname", "head", "awk", "sha256sum", "cat", "grep", "sed", "rm", "touch", "mkdir"):
+        tools[name] = shutil.which(name)
+    for name, target in tools.items():
+        if name != missing and target:
+            (bindir / name).symlink_to(target)
+    return str(bindir)
+
+
+@pytest.mark.parametrize("missing,message", [
+    ("cmake", "'cmake' not found"),
+    ("make", "'make' not found"),
+    ("cc", "no C compiler"),
+    ("c++", "no C++ compiler"),
+    ("python3", "python3 not found"),
+])
+def test_setup_refuses_missing_prerequisite(tmp_path, missing, message):
+    path = _bin_without(tmp_path, missing)
+    env = {"PATH": path, "HOME": str(tmp_path)}
+    result = subprocess.run(["/bin/bash", str(SETUP)], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0
+    assert message in result.stderr, result.stderr
+    assert "CMake Error" not in result.stderr
+
+
+def test_setup_rerun_does_nothing_already_done():
+    result = subprocess.run(["/bin/bash", str(SETUP)], capture_output=True, text=True, timeout=600,
+                            env={**os.environ})
+    assert result.returncode == 0, result.stderr
+    assert "venv packages up to date" in result.stdout
+    assert "CMake path fix already applied" in result.stdout
