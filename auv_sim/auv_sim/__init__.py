@@ -1,0 +1,1 @@
+"""auv_sim: the AUV truth simulator (kinematics, manoeuvre cases, pinger, depth sensor, modem)."""

@@ -1,0 +1,134 @@
+"""Declare a node's parameters from one table of specs: descriptor, unit, range, and checks.
+
+Each node lists its parameters once as `Param` specs; `declare_all` declares them with
+`ParameterDescriptor`s (description with the unit, FloatingPointRange / IntegerRange), then
+checks what ROS ranges cannot express (exclusive bounds, array lengths, choices) and raises
+`ParameterError` naming the parameter and the reason. Defaults here must equal the documented
+defaults in the package's config YAML; a test compares them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
+
+
+class ParameterError(ValueError):
+    """A parameter value was refused; the message names the parameter and why."""
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: Any
+    description: str
+    unit: str = ""
+    low: float | None = None          # inclusive unless low_exclusive
+    high: float | None = None         # inclusive
+    low_exclusive: bool = False
+    choices: Sequence[str] = ()
+    length: int | None = None         # exact length for array parameters
+    min_length: int | None = None
+    read_only: bool = True
+
+    def descriptor(self) -> ParameterDescriptor:
+        text = self.description + (f" [{self.unit}]" if self.unit else "")
+        if self.choices:
+            text += f" (one of: {', '.join(self.choices)})"
+        desc = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
+        if not isinstance(self.default, (list, tuple)) and not isinstance(self.default, bool):
+            if isinstance(self.default, int) and self.low is not None and self.high is not None:
+                desc.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high), step=0)]
+            elif isinstance(self.default, float) and self.low is not None and self.high is not None:
+                desc.floating_point_range = [FloatingPointRange(from_value=float(self.low),
+                                                                to_value=float(self.high), step=0.0)]
+        return desc
+
+    def check(self, value) -> None:
+        """Raise ParameterError if `value` breaks a constraint ROS itself does not check."""
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if isinstance(value, (list, tuple)):
+            if self.length is not None and len(values) != self.length:
+                self._refuse(value, f"needs exactly {self.length} entries")
+            if self.min_length is not None and len(values) < self.min_length:
+                self._refuse(value, f"needs at least {self.min_length} entries")
+        if self.choices and value not in self.choices:
+            self._refuse(value, f"must be one of {list(self.choices)}")
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            if not math.isfinite(v):
+                self._refuse(value, "must be finite")
+            if self.low is not None and (v <= self.low if self.low_exclusive else v < self.low):
+                self._refuse(value, f"must be {'>' if self.low_exclusive else '>='} {self.low}")
+            if self.high is not None and v > self.high:
+                self._refuse(value, f"must be <= {self.high}")
+
+    def _refuse(self, value, why):
+        raise ParameterError(f"parameter '{self.name}' = {value!r} refused: {why} ({self.description})")
+
+
+def declare_all(node, specs: Sequence[Param]) -> dict:
+    """Declare every spec on `node`, check the values, and return {name: value}."""
+    values = {}
+    for spec in specs:
+        try:
+            param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
+        except InvalidParameterValueException as exc:
+            raise ParameterError(f"parameter '{spec.name}' refused: {exc} ({spec.description})") from exc
+        except Exception as exc:  # wrong type from a params file, e.g. a string for a double
+            raise ParameterError(f"parameter '{spec.name}' refused: {exc}") from exc
+        value = param.value
+        if isinstance(spec.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
+            value = list(value)
+        spec.check(value)
+        values[spec.name] = value
+    return values
+
+
+def defaults(specs: Sequence[Param]) -> dict:
+    """{name: default} of a spec table (used by the config-YAML consistency test)."""
+    return {spec.name: spec.default for spec in specs}
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, (list, tuple)):
+        if value and all(isinstance(v, str) for v in value):
+            return "[" + ", ".join(f'"{v}"' for v in value) + "]"
+        return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _range_text(spec: Param) -> str:
+    if spec.choices:
+        return "one of " + ", ".join(spec.choices)
+    if spec.low is None and spec.high is None:
+        return ""
+    lo = "" if spec.low is None else f"{'>' if spec.low_exclusive else '>='} {spec.low:.10g}"
+    hi = "" if spec.high is None else f"<= {spec.high:.10g}"
+    return ", ".join(x for x in (lo, hi) if x)
+
+
+def to_yaml(node_name: str, specs: Sequence[Param], title: str) -> str:
+    """A ROS 2 params file of the defaults, each documented: meaning, unit, range."""
+    lines = [f"# {title}", "# Generated from the node's parameter table (scripts/gen_param_yaml.py); a test",
+             "# checks that this file and the node's declared defaults agree.",
+             "# Format per entry: value  # meaning [unit] (range)", f"{node_name}:", "  ros__parameters:"]
+    for spec in specs:
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        rng = _range_text(spec)
+        lines.append(f"    {spec.name}: {_yaml_value(spec.default)}  # {spec.description}{unit}"
+                     + (f" ({rng})" if rng else ""))
+    return "\n".join(lines) + "\n"

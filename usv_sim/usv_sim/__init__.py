@@ -1,0 +1,1 @@
+"""usv_sim: the USV simulator (kinematics, heave, GPS, and the truth acoustic channel)."""
