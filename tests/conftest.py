@@ -47,3 +47,6 @@ def ros_context():
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+        # Destroying the context ends its DDS participant at once, so that its readers do not
+        # linger in the graph and count as matched subscribers in the next test.
+        context.destroy()

@@ -30,8 +30,8 @@ class GilbertElliottLoss:
         self.loss_probability = float(loss_probability)
         self._rng = rng
         self.p_bad_to_good = 1.0 / mean_burst_length
-        if loss_probability >= 1.0:
-            self.p_good_to_bad = 1.0
+        if loss_probability >= 1.0:  # a dead link: never leaves the bad state
+            self.p_good_to_bad, self.p_bad_to_good = 1.0, 0.0
         else:
             # stationary P(bad) = p_gb / (p_gb + p_bg) = P_l
             self.p_good_to_bad = min(1.0, loss_probability / (1.0 - loss_probability) * self.p_bad_to_good)

@@ -67,7 +67,7 @@ class AuvSimNode(Node):
         self._modem = make_loss_model(p["modem_loss_model"], p["depth_loss_probability"],
                                       p["modem_mean_burst_length"], stream(seed, "auv.modem"))
         self.lockstep = LockstepParticipant(
-            self, "auv_sim", self._on_step, step_period_ns=round(p["ping_interval"] * 1e9),
+            self, self.get_name(), self._on_step, step_period_ns=round(p["ping_interval"] * 1e9),
             start_time_ns=round(p["start_time"] * 1e9), enabled=p["lockstep"])
         self._truth_pub = self.lockstep.publisher(Odometry, p["ground_truth_topic"], SENSOR_QOS)
         self._depth_pub = self.lockstep.publisher(DepthReport, p["depth_topic"], SENSOR_QOS)

@@ -10,4 +10,4 @@ sim_clock:
     participants: ["auv_sim", "usv_sim"]  # participants that must acknowledge each tick (empty: free-run)
     real_time_factor: 0.0  # pace sim time at this multiple of wall time (0: as fast as possible) (>= 0, <= 1000000)
     ack_timeout: 30.0  # wall time to wait for all acknowledgements of a tick before giving up [s] (> 0, <= 1000000)
-    ready_settle: 0.2  # wall time to wait after every participant is ready, before tick 0 [s] (>= 0, <= 60)
+    ready_settle: 0.0  # extra wall time to wait once every participant and writer is matched, before tick 0 [s] (>= 0, <= 60)

@@ -30,7 +30,7 @@ PARAMS = (
     Param("participants", ["auv_sim", "usv_sim"], "participants that must acknowledge each tick (empty: free-run)"),
     Param("real_time_factor", 0.0, "pace sim time at this multiple of wall time (0: as fast as possible)", "", low=0.0, high=1e6),
     Param("ack_timeout", 30.0, "wall time to wait for all acknowledgements of a tick before giving up", "s", low=0.0, high=1e6, low_exclusive=True),
-    Param("ready_settle", 0.2, "wall time to wait after every participant is ready, before tick 0", "s", low=0.0, high=60.0),
+    Param("ready_settle", 0.0, "extra wall time to wait once every participant and writer is matched, before tick 0", "s", low=0.0, high=60.0),
 )
 
 
@@ -45,7 +45,7 @@ class SimClockNode(Node):
         self._participants = set(self.params["participants"])
         self._pub = self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
         self.create_subscription(SimStepAck, ACK_TOPIC, self._on_ack, HANDSHAKE_QOS)
-        self._ready = set()
+        self._ready_acks = {}
         self._acked = set()
         self.step = -1            # last published tick
         self.finished = False
@@ -62,7 +62,7 @@ class SimClockNode(Node):
         if ack.participant not in self._participants:
             return
         if ack.step == SimStepAck.STEP_READY:
-            self._ready.add(ack.participant)
+            self._ready_acks[ack.participant] = ack
         elif ack.step == self.step:
             self._acked.add(ack.participant)
         self._poll()
@@ -72,8 +72,9 @@ class SimClockNode(Node):
             return
         now = time.monotonic()
         if self.step < 0:
-            if self._ready != self._participants:
-                return self._check_timeout(now, f"not ready: {sorted(self._participants - self._ready)}")
+            unready = self._unready()
+            if unready:
+                return self._check_timeout(now, f"not ready: {unready}")
             if self._ready_since is None:
                 self._ready_since = now
             if now - self._ready_since < self.params["ready_settle"]:
@@ -94,6 +95,27 @@ class SimClockNode(Node):
             if now < due:
                 return
         self._publish_next(now)
+
+    def _unready(self):
+        """What keeps tick 0 back: participants not ready, or writers not yet matched."""
+        missing = sorted(self._participants - set(self._ready_acks))
+        if missing:
+            return missing
+        needed = {}
+        for ack in self._ready_acks.values():
+            for topic in ack.input_topics:
+                needed[topic] = needed.get(topic, 0) + 1
+        problems = []
+        for name, ack in self._ready_acks.items():
+            for topic, count in zip(ack.topics, ack.subscriber_counts):
+                # The ack topic is read by the writer's own participant, every other one, and
+                # the clock (DDS counts the local reader too).
+                want = len(self._participants) + 1 if topic == ACK_TOPIC else needed.get(topic, 0)
+                if count < want:
+                    problems.append(f"{name}:{topic} has {count}/{want} subscribers")
+        if self._pub.get_subscription_count() < len(self._participants):
+            problems.append(f"/clock has {self._pub.get_subscription_count()}/{len(self._participants)} subscribers")
+        return problems
 
     def _publish_next(self, now):
         self.step += 1

@@ -122,7 +122,7 @@ class LockstepParticipant:
 
         sub = self._node.create_subscription(msg_type, topic, counted, qos)
         if required:
-            self._input_subs.append(sub)
+            self._input_subs.append((resolved, sub))
         return sub
 
     def received(self, topic: str) -> int:
@@ -142,7 +142,7 @@ class LockstepParticipant:
             return
         if self._clock_sub.get_publisher_count() == 0:
             return
-        if any(sub.get_publisher_count() == 0 for sub in self._input_subs):
+        if any(sub.get_publisher_count() == 0 for _, sub in self._input_subs):
             return
         self._publish_ack(SimStepAck.STEP_READY, 0)
 
@@ -153,6 +153,15 @@ class LockstepParticipant:
         ack.step = step
         ack.topics = [pub.topic for pub in self._outputs]
         ack.published_counts = [pub.count for pub in self._outputs]
+        if step == SimStepAck.STEP_READY:
+            # The ack topic itself is an output every participant and the clock listen to.
+            ack.topics.append(self._ack_pub.topic_name)
+            ack.published_counts.append(0)
+            ack.input_topics = [topic for topic, _ in self._input_subs]
+            if self._same or self._previous:
+                ack.input_topics.append(self._ack_pub.topic_name)
+            ack.subscriber_counts = [pub.get_subscription_count() for pub in self._outputs] + [
+                self._ack_pub.get_subscription_count()]
         self._ack_pub.publish(ack)
 
     def _on_ack(self, ack: SimStepAck):

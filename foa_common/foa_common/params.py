@@ -40,6 +40,10 @@ class Param:
         if self.choices:
             text += f" (one of: {', '.join(self.choices)})"
         desc = ParameterDescriptor(name=self.name, description=text, read_only=self.read_only)
+        if isinstance(self.default, (list, tuple)):
+            # An empty list from the command line or a file has no element type (rclpy calls it
+            # a byte array); element types are checked in check() instead.
+            desc.dynamic_typing = True
         if not isinstance(self.default, (list, tuple)) and not isinstance(self.default, bool):
             if isinstance(self.default, int) and self.low is not None and self.high is not None:
                 desc.integer_range = [IntegerRange(from_value=int(self.low), to_value=int(self.high), step=0)]
@@ -51,6 +55,12 @@ class Param:
     def check(self, value) -> None:
         """Raise ParameterError if `value` breaks a constraint ROS itself does not check."""
         values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if isinstance(self.default, (list, tuple)) != isinstance(value, (list, tuple)):
+            self._refuse(value, "must be a list" if isinstance(self.default, (list, tuple)) else "must not be a list")
+        if isinstance(value, (list, tuple)) and self.default:
+            want = str if isinstance(self.default[0], str) else (int, float)
+            if not all(isinstance(v, want) and not isinstance(v, bool) for v in values):
+                self._refuse(value, f"entries must be {'strings' if want is str else 'numbers'}")
         if isinstance(value, (list, tuple)):
             if self.length is not None and len(values) != self.length:
                 self._refuse(value, f"needs exactly {self.length} entries")
@@ -87,6 +97,8 @@ def declare_all(node, specs: Sequence[Param]) -> dict:
             value = float(value)
         if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
             value = list(value)
+            if spec.default and isinstance(spec.default[0], float):
+                value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
         spec.check(value)
         values[spec.name] = value
     return values

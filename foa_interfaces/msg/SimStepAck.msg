@@ -13,3 +13,10 @@ string participant               # node name of the participant
 int64 step                       # index of the finished step, or STEP_READY
 string[] topics                  # fully qualified output topics of the participant
 uint64[] published_counts        # messages published on topics[i] since start [-]
+
+# Start-up handshake (filled in STEP_READY acks only): DDS matches a reader and a writer on
+# each side separately, so "my reader sees your writer" does not mean "your writer sees my
+# reader". The clock starts only when every participant's writers have matched as many
+# subscriptions as there are participants that need their topics.
+string[] input_topics            # topics this participant needs from other participants
+uint32[] subscriber_counts       # matched subscriptions of each of `topics` [-]

@@ -101,7 +101,7 @@ class UsvSimNode(Node):
         upstream_same = [p["auv_upstream"]] if p["auv_upstream"] else []
         upstream_prev = [self._command_upstream] if self._command_upstream else []
         self.lockstep = LockstepParticipant(
-            self, "usv_sim", self._on_step, step_period_ns=self._period_ns,
+            self, self.get_name(), self._on_step, step_period_ns=self._period_ns,
             start_time_ns=round(p["start_time"] * 1e9), same_step_upstream=upstream_same,
             previous_step_upstream=upstream_prev, enabled=p["lockstep"])
         self._fix_pub = self.lockstep.publisher(NavSatFix, p["gps_fix_topic"], SENSOR_QOS)
