@@ -1,0 +1,146 @@
+"""Bad input to the estimation core: every rejection counted, the state never NaN, the
+covariance always positive definite, and the run otherwise unchanged."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from foa_estimator.estimator import (STATUS_DEGRADED, STATUS_TRACKING, DepthObservation, EstimatorConfig,
+                                     FoaTracker)
+from scenario import Scenario, feed
+
+CONFIG = EstimatorConfig(accel_noise_variance=1e-8, sound_speed_std=0.0)
+
+
+@pytest.fixture(scope="module")
+def run():
+    return Scenario(steps=40, depth_std=0.01, usv_pattern="zigzag").run()
+
+
+def _tracked(run, upto=30):
+    foas, depths, _ = run
+    tracker = FoaTracker(CONFIG)
+    feed(tracker, foas[:upto], depths)
+    assert tracker.state.initialised
+    return tracker
+
+
+def _assert_healthy(tracker):
+    for h in tracker.state.hypotheses:
+        assert np.all(np.isfinite(h.x))
+        assert np.min(np.linalg.eigvalsh(h.P)) > 0
+
+
+FIELDS = ["time", "frequency", "carrier_frequency", "variance", "usv_position", "usv_velocity",
+          "usv_position_cov", "usv_velocity_cov"]
+
+
+@pytest.mark.parametrize("field", FIELDS)
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_nonfinite_foa_field_rejected_and_counted(run, field, bad):
+    tracker = _tracked(run)
+    before = tracker.state
+    obs = run[0][30]
+    value = getattr(obs, field)
+    if isinstance(value, np.ndarray):
+        value = value.copy()
+        value.flat[0] = bad
+    else:
+        value = bad
+    assert tracker.add_foa(dataclasses.replace(obs, **{field: value})) is None
+    assert tracker.counters["foa_nonfinite"] == 1
+    assert tracker.state is before
+    _assert_healthy(tracker)
+
+
+def test_negative_variance_rejected_zero_means_model(run):
+    tracker = _tracked(run)
+    obs = run[0][30]
+    assert tracker.add_foa(dataclasses.replace(obs, variance=-1e-6)) is None
+    assert tracker.counters["foa_negative_variance"] == 1
+    estimate = tracker.add_foa(dataclasses.replace(obs, variance=0.0))
+    assert estimate is not None and estimate.accepted
+
+
+@pytest.mark.parametrize("depth,variance,reason", [
+    (math.nan, 0.01, "depth_nonfinite"), (100.0, math.nan, "depth_nonfinite"),
+    (100.0, 0.0, "depth_nonpositive_variance"), (100.0, -1.0, "depth_nonpositive_variance"),
+    (-50.0, 0.01, "depth_above_surface")])
+def test_bad_depth_rejected_and_counted(run, depth, variance, reason):
+    tracker = _tracked(run)
+    assert not tracker.add_depth(DepthObservation(91.0, depth, variance))
+    assert tracker.counters[reason] == 1
+
+
+def test_duplicate_foa_dropped(run):
+    tracker = _tracked(run, 31)
+    before = tracker.state
+    assert tracker.add_foa(run[0][30]) is None
+    assert tracker.counters["foa_duplicate"] == 1
+    assert tracker.state is before
+
+
+def test_out_of_order_inside_window_equals_in_order(run):
+    foas, depths, _ = run
+    in_order = FoaTracker(CONFIG)
+    feed(in_order, foas[:36], depths)
+    shuffled = FoaTracker(CONFIG)
+    feed(shuffled, foas[:30], depths)
+    for d in depths:
+        if d.sequence >= 30:
+            shuffled.add_depth(d)
+    for k in (31, 33, 30, 35, 32, 34):
+        shuffled.add_foa(foas[k])
+    assert shuffled.counters["foa_out_of_order_reprocessed"] > 0
+    np.testing.assert_allclose(shuffled.state.hypotheses[0].x, in_order.state.hypotheses[0].x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(shuffled.state.hypotheses[0].P, in_order.state.hypotheses[0].P, rtol=1e-9, atol=1e-15)
+
+
+def test_foa_older_than_window_dropped(run):
+    tracker = _tracked(run, 35)
+    before = tracker.state
+    assert tracker.add_foa(dataclasses.replace(run[0][20], sequence=999)) is None
+    assert tracker.counters["foa_older_than_window"] == 1
+    assert tracker.state is before
+
+
+def test_twenty_sigma_outlier_rejected_run_unchanged(run):
+    foas, depths, _ = run
+    clean = FoaTracker(CONFIG)
+    feed(clean, foas, depths)
+    dirty = FoaTracker(CONFIG)
+    tracker_input = list(foas)
+    k = 32
+    sigma = math.sqrt(dirty._foa_variance(foas[k], np.zeros(6) + [0, 0, -100, 0, 0, 0]))
+    tracker_input[k] = dataclasses.replace(foas[k], frequency=foas[k].frequency + 20 * max(sigma, 0.05))
+    estimates = feed(dirty, tracker_input, depths)
+    assert not estimates[k].accepted
+    assert dirty.counters["foa_gated_outlier"] == 1
+    # Without the outlier the final state is the clean run's, up to the one missing update.
+    np.testing.assert_allclose(dirty.state.hypotheses[0].x[:3], clean.state.hypotheses[0].x[:3], atol=0.05)
+    _assert_healthy(dirty)
+
+
+def test_clock_jumping_back_resets_without_a_flood_of_rejections(run):
+    foas, depths, _ = run
+    tracker = FoaTracker(CONFIG)
+    feed(tracker, foas, depths)
+    feed(tracker, foas, depths)            # the bag plays again from its start
+    assert tracker.counters["time_jump_reset"] == 1
+    assert tracker.counters["foa_older_than_window"] == 0
+    assert tracker.counters["foa_gated_outlier"] == 0
+    assert tracker.state.initialised
+
+
+def test_gap_grows_covariance_degrades_then_recovers():
+    foas, depths, truth = Scenario(steps=70, depth_std=0.01, usv_pattern="zigzag").run()
+    tracker = FoaTracker(CONFIG)
+    before_gap = feed(tracker, foas[:30], depths)[-1]
+    after = feed(tracker, foas[42:], depths)        # 12 pings (36 s) missing
+    first = after[0]
+    assert np.trace(first.P[:3, :3]) > np.trace(before_gap.P[:3, :3])
+    assert first.status == STATUS_DEGRADED and "since the last accepted FOA" in first.reason
+    assert after[-1].status == STATUS_TRACKING
+    assert np.linalg.norm(after[-1].x[:3] - truth[-1][:3]) < 1.0
