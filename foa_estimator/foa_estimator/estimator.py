@@ -162,7 +162,15 @@ def process_noise(dt: float, accel_variance: float) -> np.ndarray:
 
 
 def _make_pd(P: np.ndarray, floor: float) -> np.ndarray:
+    """Symmetric, with every eigenvalue at least `floor` (the covariance is never published
+    or used otherwise)."""
     P = 0.5 * (P + P.T)
+    if np.min(np.diag(P)) > 1e3 * floor:
+        try:
+            np.linalg.cholesky(P - floor * np.eye(STATE_DIM))
+            return P
+        except np.linalg.LinAlgError:
+            pass
     eig, vec = np.linalg.eigh(P)
     if eig[0] >= floor:
         return P
@@ -176,6 +184,8 @@ class FoaTracker:
     def __init__(self, config: EstimatorConfig = EstimatorConfig()):
         config.validate()
         self.config = config
+        self._foa_gate = float(chi2.ppf(config.gate_probability, 1))
+        self._depth_gate = float(chi2.ppf(config.depth_gate_probability, 1))
         self.counters: Counter = Counter()
         self.reset()
 
@@ -188,19 +198,22 @@ class FoaTracker:
         self._init_pool: List[FoaObservation] = []      # FOAs collected for initialisation
         self._consecutive_too_old = 0
 
-    def _foa_variance(self, obs: FoaObservation, x: np.ndarray) -> float:
+    def _foa_variance(self, obs: FoaObservation, x: np.ndarray, terms: "mm.FoaTerms | None" = None) -> float:
+        """FOA variance [Hz^2]: acoustic (message value, or eqs. 11-12 when it is 0) plus the
+        first-order effect of the USV's GPS velocity and position errors and of the sound speed.
+        `terms`: the model evaluated at x already (saves a second evaluation)."""
         cfg = self.config
         p_u, v_u = x[POSITION], x[VELOCITY]
+        if terms is None:
+            terms = mm.foa_terms(p_u, v_u, obs.usv_position, obs.usv_velocity, obs.carrier_frequency,
+                                 cfg.sound_speed)
         acoustic = obs.variance if obs.variance > 0 else float(mm.foa_noise_variance(
-            np.linalg.norm(obs.usv_position - p_u), obs.carrier_frequency, k_e_db=cfg.k_e_db,
+            terms.distance, obs.carrier_frequency, k_e_db=cfg.k_e_db,
             reference_distance=cfg.reference_distance, path_loss_exponent=cfg.path_loss_exponent))
-        nuisance = float(mm.propagated_foa_variance(p_u, v_u, obs.usv_position, obs.usv_velocity,
-                                                    obs.carrier_frequency, cfg.sound_speed,
-                                                    obs.usv_velocity_cov, cfg.sound_speed_std ** 2))
-        dg = mm.foa_jacobian(p_u, v_u, obs.usv_position, obs.usv_velocity, obs.carrier_frequency,
-                             cfg.sound_speed)[POSITION]
-        position_term = float(dg @ obs.usv_position_cov @ dg)   # dg/dp_s = -dg/dp_u
-        return max(acoustic + nuisance + position_term, cfg.min_variance)
+        dvs, dp = terms.d_usv_velocity, terms.jacobian[POSITION]   # dg/dp_s = -dg/dp_u
+        nuisance = float(dvs @ obs.usv_velocity_cov @ dvs + terms.d_sound_speed ** 2 * cfg.sound_speed_std ** 2
+                         + dp @ obs.usv_position_cov @ dp)
+        return max(acoustic + nuisance, cfg.min_variance)
 
     # ---- input validation ---------------------------------------------------------------
     def _valid_foa(self, obs: FoaObservation) -> bool:
@@ -347,7 +360,7 @@ class FoaTracker:
 
     def _depth_updates(self, x, P, cursor, now):
         used = 0
-        gate = chi2.ppf(self.config.depth_gate_probability, 1)
+        gate = self._depth_gate
         for d in self.depths:
             if not (cursor < d.time <= now + 1e-9):
                 continue
@@ -374,7 +387,7 @@ class FoaTracker:
         candidates = [d for d in self.depths if d.time <= now + 1e-9]
         return candidates[-1] if candidates else None
 
-    def _h(self, x, obs: FoaObservation, now: float):
+    def _h(self, x, obs: FoaObservation, now: float, with_terms: bool = False):
         """FOA predicted for obs from the state x at time `now`, and its Jacobian w.r.t. x.
 
         With `model_delay` the ping left the AUV a travel time l / c0 before its reception
@@ -382,25 +395,27 @@ class FoaTracker:
         """
         dt = obs.time - now
         if self.config.model_delay:
-            at_reception = mm.transition(dt) @ x
-            dt -= float(np.linalg.norm(obs.usv_position - at_reception[POSITION])) / self.config.sound_speed
-        xs = mm.transition(dt) @ x
-        f0, c0 = obs.carrier_frequency, self.config.sound_speed
-        g = float(mm.foa(xs[POSITION], xs[VELOCITY], obs.usv_position, obs.usv_velocity, f0, c0))
-        jac = mm.foa_jacobian(xs[POSITION], xs[VELOCITY], obs.usv_position, obs.usv_velocity, f0, c0)
-        jac = jac.copy()
+            p_at_reception = x[POSITION] + dt * x[VELOCITY]
+            dt -= float(np.linalg.norm(obs.usv_position - p_at_reception)) / self.config.sound_speed
+        xs = x.copy()
+        xs[POSITION] += dt * x[VELOCITY]
+        terms = mm.foa_terms(xs[POSITION], xs[VELOCITY], obs.usv_position, obs.usv_velocity,
+                             obs.carrier_frequency, self.config.sound_speed)
+        jac = terms.jacobian.copy()
         jac[VELOCITY] += dt * jac[POSITION]
-        return g, jac, xs
+        if with_terms:
+            return float(terms.foa), jac, xs, terms
+        return float(terms.foa), jac, xs
 
     def _foa_update(self, x, P, obs):
         """Returns (x, P, NIS of the newest FOA, accepted, log-likelihood)."""
-        gate = chi2.ppf(self.config.gate_probability, 1)
+        gate = self._foa_gate
         try:
-            g, H, xs = self._h(x, obs, obs.time)
+            g, H, xs, terms = self._h(x, obs, obs.time, with_terms=True)
         except mm.MeasurementModelError:
             self.counters["foa_model_undefined"] += 1
             return x, P, float("nan"), False, 0.0
-        R = self._foa_variance(obs, xs)
+        R = self._foa_variance(obs, xs, terms)
         innovation = obs.frequency - g
         S = float(H @ P @ H + R)
         nis = innovation ** 2 / S
@@ -409,7 +424,7 @@ class FoaTracker:
             return x, P, nis, False, loglik
         try:
             if self.config.method == "iterated_ekf":
-                x, P = self._iterated_update(x, P, obs, R)
+                x, P = self._iterated_update(x, P, obs, R, g, H)
             else:
                 x, P = self._window_updates(x, P, obs.time)
         except mm.MeasurementModelError:
@@ -417,27 +432,31 @@ class FoaTracker:
             return x, P, nis, False, loglik
         return x, P, nis, True, loglik
 
-    def _iterated_update(self, x_prior, P_prior, obs, R):
+    def _iterated_update(self, x_prior, P_prior, obs, R, g0, H0):
         """Iterated EKF (Gauss-Newton) update; an iterate that leaves the model's domain or
-        the prior's 5-sigma region is discarded and the previous one kept."""
-        P_inv = np.linalg.inv(P_prior)
-        x = x_prior
+        the prior's 5-sigma region is discarded and the previous one kept. g0, H0: the model
+        at x_prior (already evaluated for the gate)."""
+        P_inv = None
+        x, g, H = x_prior, g0, H0
         for _ in range(max(1, self.config.iterations)):
-            try:
-                g, H, _ = self._h(x, obs, obs.time)
-            except mm.MeasurementModelError:
-                break
             S = float(H @ P_prior @ H + R)
             K = P_prior @ H / S
             x_new = x_prior + K * (obs.frequency - g - H @ (x_prior - x))
+            if not np.all(np.isfinite(x_new)):
+                break
             d = x_new - x_prior
-            if not np.all(np.isfinite(x_new)) or float(d @ P_inv @ d) > 25.0:
+            if P_inv is None:
+                P_inv = np.linalg.inv(P_prior)
+            if float(d @ P_inv @ d) > 25.0:
                 break
-            done = np.max(np.abs(x_new - x)) < 1e-9
-            x = x_new
-            if done:
+            try:
+                g_new, H_new, _ = self._h(x_new, obs, obs.time)
+            except mm.MeasurementModelError:
                 break
-        g, H, _ = self._h(x, obs, obs.time)
+            step = np.max(np.abs(x_new - x))
+            x, g, H = x_new, g_new, H_new
+            if step < 1e-9:
+                break
         S = float(H @ P_prior @ H + R)
         K = P_prior @ H / S
         I_KH = np.eye(STATE_DIM) - np.outer(K, H)
@@ -670,6 +689,31 @@ class FoaTracker:
         return hypotheses
 
     # ---- output -------------------------------------------------------------------------
+    def _window_variances(self, x, obs, dt, with_jacobian=False):
+        """_foa_variance for every window measurement at once (vectorised); optionally also
+        the window Jacobian H_k = dg/dx(t_k) Phi(dt_k) from the same model evaluation."""
+        cfg = self.config
+        states = mm.window_states(x, dt)
+        p_s = np.stack([o.usv_position for o in obs])
+        f0 = np.array([o.carrier_frequency for o in obs])
+        terms = mm.foa_terms(states[:, POSITION], states[:, VELOCITY], p_s,
+                             np.stack([o.usv_velocity for o in obs]), f0, cfg.sound_speed)
+        given = np.array([o.variance for o in obs])
+        model = mm.foa_noise_variance(terms.distance, f0, k_e_db=cfg.k_e_db, reference_distance=cfg.reference_distance,
+                                      path_loss_exponent=cfg.path_loss_exponent)
+        acoustic = np.where(given > 0, given, model)
+        dp = terms.jacobian[:, POSITION]
+        nuisance = (np.einsum("ki,kij,kj->k", terms.d_usv_velocity, np.stack([o.usv_velocity_cov for o in obs]),
+                              terms.d_usv_velocity)
+                    + terms.d_sound_speed ** 2 * cfg.sound_speed_std ** 2
+                    + np.einsum("ki,kij,kj->k", dp, np.stack([o.usv_position_cov for o in obs]), dp))
+        variances = np.maximum(acoustic + nuisance, cfg.min_variance)
+        if not with_jacobian:
+            return variances
+        h = terms.jacobian.copy()
+        h[:, VELOCITY] += dt[:, None] * h[:, POSITION]
+        return variances, h
+
     def window_crlb(self, x) -> np.ndarray:
         if len(self.window) < 1:
             return np.full(STATE_DIM, -1.0)
@@ -677,13 +721,12 @@ class FoaTracker:
         obs = self.window
         try:
             dt = np.array([o.time - now for o in obs])
-            var = np.array([self._foa_variance(o, mm.transition(o.time - now) @ x) for o in obs])
+            var, h = self._window_variances(x, obs, dt, with_jacobian=True)
+            info = (h.T / var) @ h          # the window FIM of measurement_model.fisher_information
             newest = self._newest_depth(now)
-            depth_dt = [newest.time - now] if newest else []
-            info = mm.fisher_information(
-                x, dt, np.stack([o.usv_position for o in obs]), np.stack([o.usv_velocity for o in obs]),
-                np.array([o.carrier_frequency for o in obs]), self.config.sound_speed, var,
-                depth_dt, newest.variance if newest else None)
+            if newest is not None:
+                row = mm.depth_row(newest.time - now)
+                info = info + np.outer(row, row) / newest.variance
             result = mm.crlb(info)
         except mm.MeasurementModelError:
             return np.full(STATE_DIM, -1.0)

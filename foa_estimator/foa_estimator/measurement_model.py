@@ -43,7 +43,8 @@ class MeasurementModelError(ValueError):
 def _check_finite(**arrays):
     for name, value in arrays.items():
         arr = np.asarray(value, dtype=float)
-        if not np.all(np.isfinite(arr)):
+        # One reduction: a sum is finite only if every entry is (inf - inf gives NaN too).
+        if not np.isfinite(np.sum(arr)):
             raise MeasurementModelError(f"{name} has non-finite entries: {arr[~np.isfinite(arr)][:4]}")
 
 
@@ -114,6 +115,35 @@ def foa_jacobian(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
     jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
     jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
     return jac
+
+
+@dataclass(frozen=True)
+class FoaTerms:
+    """g, its state Jacobian and its nuisance sensitivities from one geometry evaluation."""
+
+    foa: np.ndarray            # g [Hz], shape (...)
+    jacobian: np.ndarray       # dg/dx_u, (..., 6)
+    d_usv_velocity: np.ndarray  # dg/dv_s, (..., 3)
+    d_sound_speed: np.ndarray  # dg/dc, (...)
+    distance: np.ndarray       # l [m], (...)
+
+
+def foa_terms(p_u, v_u, p_s, v_s, f0, c0) -> FoaTerms:
+    """Everything foa, foa_jacobian and foa_nuisance_jacobians give, computed once (the
+    estimator's per-FOA hot path)."""
+    _check_finite(f0=f0)
+    geo = geometry(p_u, v_u, p_s, v_s)
+    a, b = _terms(geo, c0)
+    f0 = np.asarray(f0, dtype=float)
+    e = geo.direction
+    v_u = np.asarray(v_u, dtype=float)
+    v_s = np.asarray(v_s, dtype=float)
+    w = b[..., None] * v_s - a[..., None] * v_u
+    w_perp = w - np.einsum("...i,...i->...", e, w)[..., None] * e
+    jac = np.empty(e.shape[:-1] + (STATE_DIM,), dtype=float)
+    jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
+    jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
+    return FoaTerms(f0 * a / b, jac, -(f0 / b)[..., None] * e, f0 * (b - a) / b ** 2, geo.distance)
 
 
 def foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0):
