@@ -20,5 +20,5 @@ setup(
     maintainer_email="maintainers@foa-nav.org",
     description="FOA measurement model and rolling-horizon AUV state estimator.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["estimator_node = foa_estimator.node:main"]},
 )

@@ -15,6 +15,7 @@ NODES = [
     ("foa_common.clock_node", "sim_clock", "foa_common/config/sim_clock.yaml", "sim_clock_node: the lockstep simulation clock"),
     ("auv_sim.node", "auv_sim", "auv_sim/config/auv_sim.yaml", "auv_sim_node: AUV truth, pinger, depth sensor, modem"),
     ("usv_sim.node", "usv_sim", "usv_sim/config/usv_sim.yaml", "usv_sim_node: USV truth, GPS, hydrophone (truth channel)"),
+    ("foa_estimator.node", "estimator", "foa_estimator/config/estimator.yaml", "estimator_node: the FOA tracker"),
 ]
 
 

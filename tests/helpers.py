@@ -27,9 +27,10 @@ def central_difference(fun, x, rel_step=1e-3):
 
 
 def spin_until(executor, predicate, timeout_s, message):
-    """Spin `executor` until predicate() is true; fail with `message` after timeout_s."""
+    """Spin `executor` until predicate() is true; fail with `message` (a string, or a callable
+    giving one at the time of failure) after timeout_s."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout_s} s: {message}")
+            pytest.fail(f"timed out after {timeout_s} s: {message() if callable(message) else message}")
         executor.spin_once(timeout_sec=0.05)

@@ -55,20 +55,32 @@ def _overrides(params: dict):
     return [Parameter(k, value=v) for k, v in params.items()]
 
 
-def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, timeout_s=120.0):
-    """Clock + auv_sim + usv_sim + recorder in one executor; returns (recorder, nodes)."""
+def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, estimator=None, timeout_s=120.0):
+    """Clock + auv_sim + usv_sim (+ estimator) + recorder in one executor; returns
+    (recorder, nodes). With `estimator` (its parameter overrides) the estimator takes part in
+    the lockstep and the recorder also keeps its estimates."""
     from auv_sim.node import AuvSimNode
     from foa_common.clock_node import SimClockNode
     from usv_sim.node import UsvSimNode
 
-    recorder = Recorder(step_period=step_period, context=context)
+    topics, upstream = dict(SIM_TOPICS), ["auv_sim", "usv_sim"]
+    if estimator is not None:
+        from foa_interfaces.msg import AuvStateEstimate
+
+        topics["/auv/estimate"] = AuvStateEstimate
+        upstream.append("estimator")
+    recorder = Recorder(topics=topics, upstream=upstream, step_period=step_period, context=context)
     nodes = [
         SimClockNode(context=context, parameter_overrides=_overrides(
-            {"num_steps": steps, "step_period": step_period,
-             "participants": ["auv_sim", "usv_sim", "test_recorder"]})),
+            {"num_steps": steps, "step_period": step_period, "participants": upstream + ["test_recorder"]})),
         AuvSimNode(context=context, parameter_overrides=_overrides({"ping_interval": step_period, **(auv or {})})),
         UsvSimNode(context=context, parameter_overrides=_overrides({"step_period": step_period, **(usv or {})})),
     ]
+    if estimator is not None:
+        from foa_estimator.node import EstimatorNode
+
+        nodes.append(EstimatorNode(context=context, parameter_overrides=_overrides(
+            {"lockstep": True, "step_period": step_period, **estimator})))
     executor = SingleThreadedExecutor(context=context)
     for node in [recorder, *nodes]:
         executor.add_node(node)
