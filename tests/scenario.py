@@ -58,6 +58,8 @@ class Scenario:
         pos_cov = np.eye(3) * max(self.gps_position_std, 0.0) ** 2
         vel_cov = np.eye(3) * max(self.gps_velocity_std, 0.0) ** 2
         foas, depths, truth = [], [], []
+        self.gps_samples = []   # (t, measured position, measured velocity) at 1 Hz
+        gps_rng = np.random.default_rng([self.seed, 1])   # own stream: the rest stays as it was
         for k in range(self.steps):
             t = k * self.t0
             if k:
@@ -72,6 +74,10 @@ class Scenario:
                 usv.apply(self.usv_speed, 0.0)
             else:
                 usv.apply(self.usv_speed, self.usv_turn_rate if (k // 10) % 2 == 0 else -self.usv_turn_rate)
+            for sub in range(int(round(self.t0))):
+                ts = t + sub
+                self.gps_samples.append((ts, usv.position(ts) + gps_rng.normal(0, 1, 3) * self.gps_position_std,
+                                         usv.velocity(ts) + gps_rng.normal(0, 1, 3) * self.gps_velocity_std))
             rec = channel.receive(t, auv.state[:3], auv.state[3:], usv.position, usv.velocity)
             p_meas = usv.position(rec.time) + rng.normal(0, 1, 3) * self.gps_position_std
             v_meas = usv.velocity(rec.time) + rng.normal(0, 1, 3) * self.gps_velocity_std

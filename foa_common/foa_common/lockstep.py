@@ -71,7 +71,8 @@ class LockstepParticipant:
     node: the owning rclpy node. name: this participant's name in the acks (the clock's
     `participants` list names it). same_step_upstream / previous_step_upstream: participants
     whose outputs of the same / previous step this one consumes. step_period_ns and
-    start_time_ns map clock time to the step index.
+    start_time_ns map clock time to the step index; step_period_ns = 0 accepts ticks at any
+    (increasing) time and numbers them in arrival order.
     """
 
     def __init__(self, node, name: str, on_step: Callable[[Tick], None], *, step_period_ns: int,
@@ -92,6 +93,8 @@ class LockstepParticipant:
         self._acks: Dict[str, Dict[int, Dict[str, int]]] = collections.defaultdict(dict)
         self._pending: collections.deque = collections.deque()
         self._last_step: Optional[int] = None
+        self._last_time_ns: Optional[int] = None
+        self._ticks_seen = 0
         self._seen_tick = False
         self._ack_pub = node.create_publisher(SimStepAck, ACK_TOPIC, HANDSHAKE_QOS)
         node.create_subscription(SimStepAck, ACK_TOPIC, self._on_ack, HANDSHAKE_QOS)
@@ -175,6 +178,17 @@ class LockstepParticipant:
     def _on_clock(self, msg: ClockMsg):
         self._seen_tick = True
         time_ns = time_to_ns(msg.clock)
+        if self._period == 0:
+            # Ticks at any time (a bag replay steps from FOA to FOA): count them.
+            last_time = self._pending[-1].time_ns if self._pending else self._last_time_ns
+            if last_time is not None and time_ns <= last_time:
+                return
+            step = self._ticks_seen
+            self._ticks_seen += 1
+            self._last_time_ns = time_ns
+            self._pending.append(Tick(step, time_ns))
+            self._advance()
+            return
         offset = time_ns - self._start
         if offset < 0 or offset % self._period:
             self._node.get_logger().warn(

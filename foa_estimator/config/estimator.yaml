@@ -23,7 +23,7 @@ estimator:
     path_length: 1000  # poses kept in the published estimate path (>= 1, <= 1000000)
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["auv_sim", "usv_sim"]  # lockstep participants whose outputs this node reads
-    step_period: 3.0  # lockstep step period (the ping interval T0) [s] (> 0, <= 600)
+    step_period: 3.0  # lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay) [s] (>= 0, <= 600)
     foa_topic: "/usv/acoustic/foa"  # FOA input
     depth_topic: "/usv/acoustic/depth"  # depth report input
     gps_fix_topic: "/usv/gps/fix"  # GPS fix input

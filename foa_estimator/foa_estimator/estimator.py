@@ -249,8 +249,13 @@ class FoaTracker:
             return False
         self.depths.append(obs)
         self.depths.sort(key=lambda d: d.time)
-        horizon = self.window[0].time if self.window else obs.time
-        self.depths = [d for d in self.depths if d.time >= horizon - 60.0] or [obs]
+        # Keep what any window or the initial search may still use; what is kept must not
+        # depend on when a report arrived, only on the FOAs held.
+        held = [o.time for o in self.window + self._init_pool]
+        if held:
+            self.depths = [d for d in self.depths if d.time >= min(held) - 60.0]
+        else:
+            self.depths = self.depths[-200:]
         return True
 
     # ---- the main entry -----------------------------------------------------------------

@@ -9,7 +9,8 @@ every rejection counter on /diagnostics.
 
 In a lockstep simulation the node takes part in the handshake and processes each step's
 inputs when all of them have arrived; otherwise (live, or a bag played at a rate) it processes
-an FOA as soon as GPS samples bracket it, or once a later FOA shows it will not be.
+an FOA as soon as GPS samples bracket it, or once an FOA more than `gps_max_gap` later shows it
+will not be (the same rule in both modes, so a replay gives what a live run gives).
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ PARAMS = (
     Param("path_length", 1000, "poses kept in the published estimate path", "", low=1, high=1_000_000),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["auv_sim", "usv_sim"], "lockstep participants whose outputs this node reads"),
-    Param("step_period", 3.0, "lockstep step period (the ping interval T0)", "s", low=0.0, high=600.0, low_exclusive=True),
+    Param("step_period", 3.0, "lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay)", "s", low=0.0, high=600.0),
     Param("foa_topic", "/usv/acoustic/foa", "FOA input"),
     Param("depth_topic", "/usv/acoustic/depth", "depth report input"),
     Param("gps_fix_topic", "/usv/gps/fix", "GPS fix input"),
@@ -176,7 +177,9 @@ class EstimatorNode(Node):
             self._process_pending(final=False)
 
     def _on_step(self, tick):
-        self._process_pending(final=True)
+        # The same rule as live: an FOA waits for the GPS sample after it (it may come in a
+        # later step), so a replay gives what a live run gives.
+        self._process_pending(final=False)
 
     # ---- association ----------------------------------------------------------------------
     def _usv_state(self, buffer, t):
@@ -212,8 +215,9 @@ class EstimatorNode(Node):
             if "none" in (p_state, v_state):
                 self._reject("foa_no_gps_nearby", f"at t={t:.3f}")
                 continue
-            # Waiting for a GPS sample after t: extrapolate once no more will come in time.
-            if final or (newest_foa is not None and newest_foa > t):
+            # Waiting for a GPS sample after t: extrapolate once an FOA more than a GPS gap
+            # later shows that no sample will bracket this one in time.
+            if final or (newest_foa is not None and newest_foa - t > self.params["gps_max_gap"]):
                 extrapolated = self._extrapolate(t)
                 if extrapolated is None:
                     self._reject("foa_no_gps_nearby", f"at t={t:.3f}")

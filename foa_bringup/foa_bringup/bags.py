@@ -1,0 +1,102 @@
+"""rosbag2 bag I/O with rosbags: a typestore that knows the project's messages, reading any
+rosbag2 bag (MCAP or sqlite3) as raw CDR, and writing MCAP bags deterministically.
+
+rclpy's serializer leaves CDR padding bytes uninitialised, so equal messages can serialise to
+different bytes; output bags are written through rosbags' serializer (padding zeroed), so the
+same messages always give the same payloads.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from dataclasses import dataclass
+from typing import Iterator
+
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+INTERFACE_MESSAGES = ("FoaMeasurement", "DepthReport", "AuvStateEstimate", "PlannerStatus", "SimStepAck")
+
+
+def interface_msg_dir() -> pathlib.Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return pathlib.Path(get_package_share_directory("foa_interfaces")) / "msg"
+
+
+def typestore():
+    """ROS 2 Jazzy's types plus foa_interfaces, registered from the installed .msg text."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for name in INTERFACE_MESSAGES:
+        text = (interface_msg_dir() / f"{name}.msg").read_text()
+        types.update(get_types_from_msg(text, f"foa_interfaces/msg/{name}"))
+    store.register(types)
+    return store
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    topic: str
+    msgtype: str
+    log_time_ns: int
+    raw: bytes
+
+
+class BagReadError(RuntimeError):
+    pass
+
+
+def read_messages(path, topics=None) -> Iterator[BagMessage]:
+    """Every message of the bag at `path` (in log-time order), as raw CDR.
+
+    A truncated or damaged bag yields what can be read, then raises BagReadError saying where
+    it stopped.
+    """
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise BagReadError(f"no bag at {path}")
+    count = 0
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            connections = [c for c in reader.connections if topics is None or c.topic in topics]
+            for connection, timestamp, raw in reader.messages(connections=connections):
+                count += 1
+                yield BagMessage(connection.topic, connection.msgtype, timestamp, bytes(raw))
+    except BagReadError:
+        raise
+    except Exception as exc:  # rosbags raises several types for damaged files
+        raise BagReadError(f"bag {path} could not be read past message {count}: {exc}") from exc
+
+
+def bag_topics(path) -> dict:
+    """{topic: message type} of a bag."""
+    with AnyReader([pathlib.Path(path)], default_typestore=typestore()) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}
+
+
+class BagWriter:
+    """An MCAP rosbag2 bag (with metadata.yaml) written through rosbags' CDR serializer."""
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+        self.store = typestore()
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._connections = {}
+        self.counts = {}
+
+    def write_raw_ros(self, topic: str, msgtype: str, time_ns: int, raw: bytes) -> None:
+        """Write a message given as CDR from rclpy, re-serialised deterministically."""
+        obj = self.store.deserialize_cdr(raw, msgtype)
+        self.write(topic, msgtype, time_ns, obj)
+
+    def write(self, topic: str, msgtype: str, time_ns: int, obj) -> None:
+        if topic not in self._connections:
+            self._connections[topic] = self._writer.add_connection(topic, msgtype, typestore=self.store)
+        self._writer.write(self._connections[topic], int(time_ns), self.store.serialize_cdr(obj, msgtype))
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def close(self) -> None:
+        self._writer.close()

@@ -1,0 +1,271 @@
+"""`foa replay`: play a rosbag2 bag into estimator_node and record what it estimates.
+
+Lockstep (default): the bag player and the estimator run in one process on one executor. The
+player cuts the bag into steps, each ending at an FOA; for every step it publishes the step's
+sensor messages on their topics (over DDS, as a live driver would), acknowledges the step with
+its publish counts (foa_common.lockstep), ticks /clock, and waits until the estimator has
+acknowledged the step and every estimate it announced has arrived. So the replay runs as fast
+as the estimator allows and its output is a function of the bag and the parameters alone.
+
+--rate R: plays the bag on /clock at R x real time, paced by wall time, for an estimator
+running in another process (nothing is recorded then).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import pathlib
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import NavSatFix
+
+from foa_bringup.bags import BagReadError, BagWriter, bag_topics, read_messages
+from foa_common.lockstep import ACK_TOPIC, CLOCK_TOPIC, ns_to_time
+from foa_common.qos import CLOCK_QOS, HANDSHAKE_QOS, SENSOR_QOS, STATE_QOS
+from foa_interfaces.msg import AuvStateEstimate, DepthReport, FoaMeasurement, SimStepAck
+
+PLAYER = "bag_player"
+# Estimator input parameter -> message class (the estimator's resolved topic names are used).
+INPUTS = {"foa_topic": FoaMeasurement, "depth_topic": DepthReport, "gps_fix_topic": NavSatFix,
+          "gps_vel_topic": TwistWithCovarianceStamped}
+OUTPUTS = {"estimate_topic": ("foa_interfaces/msg/AuvStateEstimate", AuvStateEstimate),
+           "odometry_topic": ("nav_msgs/msg/Odometry", Odometry)}
+CSV_COLUMNS = ["stamp", "status", "x", "y", "z", "vx", "vy", "vz", "std_x", "std_y", "std_z",
+               "std_vx", "std_vy", "std_vz", "crlb_x", "crlb_y", "crlb_z", "num_foa_used",
+               "num_depth_used", "nis"]
+
+
+class ReplayError(RuntimeError):
+    pass
+
+
+@dataclass
+class ReplayResult:
+    steps: int = 0
+    messages_played: Counter = field(default_factory=Counter)
+    estimates: int = 0
+    ignored_topics: tuple = ()
+    read_error: str = ""
+    counters: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+    sim_time: float = 0.0
+
+
+class BagPlayer(Node):
+    """Publishes bag messages on their topics, acknowledges steps, ticks /clock, and keeps
+    the estimator's outputs."""
+
+    def __init__(self, inputs: dict, outputs: dict, **kwargs):
+        super().__init__(PLAYER, **kwargs)
+        self.pubs = {topic: self.create_publisher(cls, topic, SENSOR_QOS) for topic, cls in inputs.items()}
+        self.published = Counter()
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+        self.ack_pub = self.create_publisher(SimStepAck, ACK_TOPIC, HANDSHAKE_QOS)
+        self.acks = {}
+        self.ready = False
+        self.create_subscription(SimStepAck, ACK_TOPIC, self._on_ack, HANDSHAKE_QOS)
+        self.received = {topic: [] for topic in outputs}
+        self.output_subs = [self.create_subscription(cls, topic, self.received[topic].append, STATE_QOS, raw=True)
+                            for topic, (_, cls) in outputs.items()]
+
+    def _on_ack(self, ack: SimStepAck):
+        if ack.participant == "estimator":
+            if ack.step == SimStepAck.STEP_READY:
+                self.ready = True
+            else:
+                self.acks[ack.step] = dict(zip(ack.topics, ack.published_counts))
+
+    def matched(self) -> bool:
+        return (self.ready and all(p.get_subscription_count() > 0 for p in self.pubs.values())
+                and self.clock_pub.get_subscription_count() > 0 and self.ack_pub.get_subscription_count() > 1
+                and all(s.get_publisher_count() > 0 for s in self.output_subs))
+
+    def play_step(self, step: int, messages, tick_ns: int):
+        for msg in messages:
+            self.pubs[msg.topic].publish(deserialize_message(msg.raw, self.pubs[msg.topic].msg_type))
+            self.published[msg.topic] += 1
+        ack = SimStepAck()
+        ns_to_time(tick_ns, ack.header.stamp)
+        ack.participant = PLAYER
+        ack.step = step
+        ack.topics = list(self.pubs)
+        ack.published_counts = [self.published[t] for t in self.pubs]
+        self.ack_pub.publish(ack)
+        clock = Clock()
+        ns_to_time(tick_ns, clock.clock)
+        self.clock_pub.publish(clock)
+
+    def step_done(self, step: int) -> bool:
+        announced = self.acks.get(step)
+        if announced is None:
+            return False
+        return all(len(self.received[t]) >= announced.get(t, 0) for t in self.received)
+
+
+def _split_steps(messages, foa_topic):
+    """Groups of messages, each ending at an FOA (a trailing group without one too)."""
+    group = []
+    for msg in messages:
+        group.append(msg)
+        if msg.topic == foa_topic:
+            yield group
+            group = []
+    if group:
+        yield group
+
+
+def _spin_until(executor, predicate, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise ReplayError(f"replay stalled: {what} (waited {timeout_s} s)")
+        executor.spin_once(timeout_sec=0.02)
+
+
+def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None) -> ReplayResult:
+    """Replay `bag` into a fresh estimator_node; write out_dir/estimates (MCAP bag) and
+    out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from foa_estimator.node import EstimatorNode
+
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bag_out = out_dir / "estimates"
+    if bag_out.exists():
+        raise ReplayError(f"{bag_out} exists already: choose another --out folder")
+    result = ReplayResult()
+    try:
+        available = bag_topics(bag)
+    except Exception as exc:
+        raise ReplayError(f"cannot open bag {bag}: {exc}") from exc
+    context = Context()
+    init_args = ["foa_replay", "--ros-args", *ros_args] if ros_args else None
+    kwargs = {"domain_id": domain_id} if domain_id is not None else {}
+    rclpy.init(context=context, args=init_args, **kwargs)
+    writer = None
+    try:
+        estimator = EstimatorNode(context=context, parameter_overrides=[
+            Parameter("lockstep", value=True), Parameter("step_period", value=0.0),
+            Parameter("lockstep_upstream", value=[PLAYER])])
+        inputs = {estimator.resolve_topic_name(estimator.params[param]): cls for param, cls in INPUTS.items()}
+        outputs = {estimator.resolve_topic_name(estimator.params[param]): spec for param, spec in OUTPUTS.items()}
+        foa_topic = estimator.resolve_topic_name(estimator.params["foa_topic"])
+        missing = [t for t in inputs if t not in available]
+        if foa_topic in missing:
+            raise ReplayError(f"bag {bag} has no FOA topic {foa_topic} (it has: {sorted(available)}); "
+                              "remap with -r if it is there under another name")
+        result.ignored_topics = tuple(sorted(set(available) - set(inputs)))
+        for topic in missing:
+            inputs.pop(topic)
+        player = BagPlayer(inputs, outputs, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(estimator)
+        executor.add_node(player)
+        _spin_until(executor, player.matched, timeout_s, "the estimator never matched the player's topics")
+        writer = BagWriter(bag_out)
+        messages = []
+        try:
+            messages = list(read_messages(bag, topics=set(inputs)))
+        except BagReadError as exc:
+            result.read_error = str(exc)
+        if not messages:
+            raise ReplayError(f"bag {bag} holds no messages on {sorted(inputs)}"
+                              + (f" ({result.read_error})" if result.read_error else ""))
+        steps = list(_split_steps(messages, foa_topic))
+        iterator = steps
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(steps, desc="replay", unit="step")
+        written = {t: 0 for t in outputs}
+        start = time.perf_counter()
+        tick_ns = 0
+        for step, group in enumerate(iterator):
+            tick_ns = max(tick_ns + 1, max(m.log_time_ns for m in group))
+            player.play_step(step, group, tick_ns)
+            _spin_until(executor, lambda: player.step_done(step), timeout_s,
+                        f"no acknowledgement of step {step} from the estimator")
+            for topic, (msgtype, cls) in outputs.items():
+                for raw in player.received[topic][written[topic]:]:
+                    stamp = deserialize_message(raw, cls).header.stamp
+                    writer.write_raw_ros(topic, msgtype, stamp.sec * 1_000_000_000 + stamp.nanosec, raw)
+                written[topic] = len(player.received[topic])
+        result.wall_time = time.perf_counter() - start
+        result.sim_time = (messages[-1].log_time_ns - messages[0].log_time_ns) * 1e-9
+        result.steps = len(steps)
+        result.messages_played = Counter(player.published)
+        estimate_topic = next(iter(outputs))
+        estimates = [deserialize_message(raw, AuvStateEstimate) for raw in player.received[estimate_topic]]
+        result.estimates = len(estimates)
+        result.counters = dict(estimator.all_counters())
+        write_csv(out_dir / "estimates.csv", estimates)
+        executor.shutdown()
+        player.destroy_node()
+        estimator.destroy_node()
+        return result
+    finally:
+        if writer is not None:
+            writer.close()
+        rclpy.try_shutdown(context=context)
+        context.destroy()
+
+
+def write_csv(path, estimates):
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        out = csv.writer(fh)
+        out.writerow(CSV_COLUMNS)
+        for e in estimates:
+            cov = e.covariance
+            out.writerow([f"{e.header.stamp.sec + e.header.stamp.nanosec * 1e-9:.9f}", e.status,
+                          *(repr(v) for v in (e.position.x, e.position.y, e.position.z,
+                                              e.velocity.x, e.velocity.y, e.velocity.z)),
+                          *(repr(math.sqrt(cov[i * 7])) for i in range(6)),
+                          *(repr(float(v)) for v in e.crlb[:3]), e.num_foa_used, e.num_depth_used,
+                          repr(float(e.normalized_innovation_squared))])
+
+
+def play_at_rate(bag, rate: float, ros_args=(), topics=None):
+    """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording)."""
+    import rclpy
+    from rclpy.context import Context
+
+    classes = {"foa_interfaces/msg/FoaMeasurement": FoaMeasurement, "foa_interfaces/msg/DepthReport": DepthReport,
+               "sensor_msgs/msg/NavSatFix": NavSatFix,
+               "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped}
+    if not rate > 0:
+        raise ReplayError("--rate must be > 0")
+    available = bag_topics(bag)
+    context = Context()
+    rclpy.init(context=context, args=["foa_replay", "--ros-args", *ros_args] if ros_args else None)
+    try:
+        node = rclpy.create_node("bag_player_rate", context=context)
+        pubs = {t: node.create_publisher(classes[m], t, SENSOR_QOS) for t, m in available.items()
+                if m in classes and (topics is None or t in topics)}
+        clock = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+        first, wall0, played = None, time.monotonic(), 0
+        for msg in read_messages(bag, topics=set(pubs)):
+            first = msg.log_time_ns if first is None else first
+            due = wall0 + (msg.log_time_ns - first) * 1e-9 / rate
+            time.sleep(max(0.0, due - time.monotonic()))
+            tick = Clock()
+            ns_to_time(msg.log_time_ns, tick.clock)
+            clock.publish(tick)
+            pubs[msg.topic].publish(deserialize_message(msg.raw, pubs[msg.topic].msg_type))
+            played += 1
+        node.destroy_node()
+        return played
+    finally:
+        rclpy.try_shutdown(context=context)
+        context.destroy()

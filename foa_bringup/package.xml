@@ -1,0 +1,25 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>foa_bringup</name>
+  <version>0.1.0</version>
+  <description>The `foa` command of the FOA navigation stack: replay of rosbag2 bags into the estimator (and, later, closed-loop runs, sweeps and plots).</description>
+  <maintainer email="maintainers@foa-nav.org">FOA navigation maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>foa_interfaces</exec_depend>
+  <exec_depend>foa_common</exec_depend>
+  <exec_depend>foa_estimator</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

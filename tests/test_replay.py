@@ -1,0 +1,154 @@
+"""`foa replay`: a bag written by a third-party writer replays into the estimator, gives the
+same estimates as publishing the same messages live, deterministically, and bad bags get a
+clear message."""
+
+import os
+import pathlib
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin
+
+from conftest import TEST_DOMAIN_ID
+from foa_bringup.bags import read_messages, typestore
+from foa_bringup.replay import ReplayError, replay
+from foa_common.qos import SENSOR_QOS
+from foa_estimator.node import EstimatorNode
+from foa_interfaces.msg import AuvStateEstimate
+from helpers import spin_until
+from rclpy.parameter import Parameter
+from scenario import Scenario
+from third_party_bag import write_bag
+
+PARAMS = ["-p", "accel_noise_variance:=1e-6"]
+
+
+def _scenario():
+    return Scenario(steps=45, seed=3, foa_noise=True, sound_speed_std=1.0, gps_position_std=0.5,
+                    gps_velocity_std=0.02, auv_accel_variance=1e-6, depth_loss=0.2, usv_pattern="orbit")
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bags") / "third_party"
+    counts, truth = write_bag(path, _scenario())
+    return path, counts, truth
+
+
+def _estimates_from_bag(path):
+    with AnyReader([pathlib.Path(path)], default_typestore=typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic == "/auv/estimate"]
+        return [(t, bytes(raw)) for _, t, raw in reader.messages(connections=conns)]
+
+
+def test_third_party_bag_replays_and_output_reopens(bag, tmp_path):
+    path, counts, truth = bag
+    result = replay(path, tmp_path / "out", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    assert result.ignored_topics == ("/extra/chatter",)
+    assert result.messages_played["/usv/acoustic/foa"] == counts["/usv/acoustic/foa"]
+    assert result.estimates > 10
+    out = tmp_path / "out" / "estimates"
+    assert (out / "metadata.yaml").exists()
+    rows = (tmp_path / "out" / "estimates.csv").read_text().splitlines()
+    assert len(rows) == result.estimates + 1
+    # rosbags reads it ...
+    assert len(_estimates_from_bag(out)) == result.estimates
+    # ... and so does mcap-ros2-support.
+    mcap_file = next(out.glob("*.mcap"))
+    with open(mcap_file, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        decoded = [m for _, ch, _, m in reader.iter_decoded_messages(topics=["/auv/estimate"])]
+    assert len(decoded) == result.estimates
+    last = decoded[-1]
+    assert np.isfinite(last.position.x)
+    # The replayed estimate tracks the truth.
+    stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
+    k = int(round((stamp - 0.0) / 3.0))
+    err = np.linalg.norm(np.array([last.position.x, last.position.y, last.position.z]) - truth[k][:3])
+    assert err < 15.0
+
+
+def test_replay_is_deterministic(bag, tmp_path):
+    path, _, _ = bag
+    replay(path, tmp_path / "a", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    replay(path, tmp_path / "b", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    assert _estimates_from_bag(tmp_path / "a" / "estimates") == _estimates_from_bag(tmp_path / "b" / "estimates")
+    assert (tmp_path / "a" / "estimates.csv").read_text() == (tmp_path / "b" / "estimates.csv").read_text()
+
+
+def test_replay_equals_publishing_live(bag, tmp_path, ros_context):
+    import rclpy
+
+    path, _, _ = bag
+    replay(path, tmp_path / "r", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    replayed = [deserialize_message(raw, AuvStateEstimate) for _, raw in _estimates_from_bag(tmp_path / "r" / "estimates")]
+
+    node = EstimatorNode(context=ros_context, parameter_overrides=[Parameter("accel_noise_variance", value=1e-6)])
+    driver = rclpy.create_node("live_driver", context=ros_context)
+    from foa_bringup.replay import INPUTS
+    pubs = {node.params[param]: driver.create_publisher(cls, node.params[param], SENSOR_QOS) for param, cls in INPUTS.items()}
+    live = []
+    driver.create_subscription(AuvStateEstimate, "/auv/estimate", live.append, SENSOR_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(driver)
+    spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
+               and driver.count_publishers("/auv/estimate") > 0, 10.0, "live estimator never matched")
+    for msg in read_messages(path, topics=set(pubs)):
+        pub = pubs[msg.topic]
+        pub.publish(deserialize_message(msg.raw, pub.msg_type))
+        before = node.lockstep.received(msg.topic)
+        spin_until(executor, lambda: node.lockstep.received(msg.topic) > before, 5.0, "live message lost")
+    spin_until(executor, lambda: len(live) >= len(replayed), 10.0,
+               lambda: f"live run gave {len(live)} estimates, replay {len(replayed)}")
+    executor.shutdown()
+    assert len(live) == len(replayed)
+    for a, b in zip(live, replayed):
+        # NaN != NaN: the NIS is NaN on the first estimate of a track in both runs.
+        assert np.isnan(a.normalized_innovation_squared) == np.isnan(b.normalized_innovation_squared)
+        if np.isnan(a.normalized_innovation_squared):
+            a.normalized_innovation_squared = b.normalized_innovation_squared = 0.0
+        assert a == b
+
+
+def test_bag_without_foa_topic_is_refused(tmp_path):
+    from rosbags.rosbag2 import Writer
+
+    store = typestore()
+    path = tmp_path / "no_foa"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        writer.write(conn, 1, store.serialize_cdr(store.types["std_msgs/msg/String"](data="x"), "std_msgs/msg/String"))
+    with pytest.raises(ReplayError, match="no FOA topic"):
+        replay(path, tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+
+
+def test_missing_bag_is_refused(tmp_path):
+    with pytest.raises(ReplayError, match="cannot open bag"):
+        replay(tmp_path / "nothing_here", tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+
+
+def test_sqlite3_bag_replays(tmp_path):
+    path = tmp_path / "sqlite_bag"
+    write_bag(path, Scenario(steps=20, seed=1, usv_pattern="orbit", depth_std=0.01), storage=StoragePlugin.SQLITE3,
+              extra_topic=False)
+    result = replay(path, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8"], progress=False,
+                    domain_id=TEST_DOMAIN_ID)
+    assert result.messages_played["/usv/acoustic/foa"] == 20
+
+
+def test_cli_replay_prints_summary(bag, tmp_path):
+    path, _, _ = bag
+    env = {**os.environ, "ROS_DOMAIN_ID": str(TEST_DOMAIN_ID)}
+    proc = subprocess.run(["foa", "replay", str(path), "--out", str(tmp_path / "cli"), "--no-progress", *PARAMS],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "ignored topics (not estimator inputs): /extra/chatter" in proc.stdout
+    assert "estimates ->" in proc.stdout
