@@ -197,6 +197,8 @@ class FoaTracker:
         self.depths: List[DepthObservation] = []        # recent depth reports, time order
         self._init_pool: List[FoaObservation] = []      # FOAs collected for initialisation
         self._consecutive_too_old = 0
+        self._init_attempted = False
+        self._since_init_attempt = 0
 
     def _foa_variance(self, obs: FoaObservation, x: np.ndarray, terms: "mm.FoaTerms | None" = None) -> float:
         """FOA variance [Hz^2]: acoustic (message value, or eqs. 11-12 when it is 0) plus the
@@ -509,8 +511,10 @@ class FoaTracker:
         if len(self._init_pool) < first_attempt:
             return None
         # The global search is the expensive part: retry it every few FOAs, not every one.
-        if (len(self._init_pool) - first_attempt) % self.config.init_retry_every:
+        self._since_init_attempt += 1
+        if self._init_attempted and self._since_init_attempt < self.config.init_retry_every:
             return None
+        self._init_attempted, self._since_init_attempt = True, 0
         hypotheses = self.initial_hypotheses(self._init_pool, self.depths)
         precise = [h for h in hypotheses
                    if np.sqrt(np.max(np.diag(h.P)[:2])) <= self.config.init_max_position_std]
@@ -580,6 +584,18 @@ class FoaTracker:
                 r = np.concatenate([r, (d_val - (x[Z] + d_dt * x[3 + Z])) / d_sig])
             return r
 
+        def jacobian(x):
+            """d residuals / dx: -H_k / sigma_k (window Jacobian, eq. 13) and the depth rows."""
+            try:
+                h = mm.window_jacobian(x, dt, p_s, v_s, f0, self.config.sound_speed)
+            except mm.MeasurementModelError:
+                return np.zeros((len(pool) + len(depths), STATE_DIM))
+            rows = -h / sigma[:, None]
+            if len(depths):
+                rows = np.concatenate([rows, -mm.depth_row(d_dt) / d_sig[:, None]])
+            return rows
+
+        residuals.jacobian = jacobian
         return residuals, f, f0, p_s, v_s, dt
 
     def initial_hypotheses(self, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation]):
@@ -652,7 +668,8 @@ class FoaTracker:
         solutions = []
         for x0 in seeds:
             try:
-                sol = least_squares(residuals, x0, method="lm", xtol=1e-10, ftol=1e-10, max_nfev=400)
+                sol = least_squares(residuals, x0, jac=residuals.jacobian, method="lm", xtol=1e-10, ftol=1e-10,
+                                    max_nfev=400)
             except (ValueError, np.linalg.LinAlgError):
                 continue
             if not (np.all(np.isfinite(sol.x)) and sol.x[Z] <= 5.0):
@@ -662,7 +679,8 @@ class FoaTracker:
                                         + self._wander_variance(o, o.time - now, step)) for o in pool])
             fine, *_ = self._residual_fn(pool, use_depths, now, exact)
             try:
-                sol = least_squares(fine, sol.x, method="lm", xtol=1e-12, ftol=1e-12, max_nfev=200)
+                sol = least_squares(fine, sol.x, jac=fine.jacobian, method="lm", xtol=1e-12, ftol=1e-12,
+                                    max_nfev=200)
             except (ValueError, np.linalg.LinAlgError):
                 continue
             if np.all(np.isfinite(sol.x)) and sol.x[Z] <= 5.0:
