@@ -21,6 +21,9 @@ from scenario import Scenario  # noqa: E402
 from third_party_bag import write_bag  # noqa: E402
 
 
+EXTRA = [a for a in os.environ.get("FOA_BENCH_EXTRA", "").split() if a]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000)
@@ -33,7 +36,7 @@ def main():
                                 depth_loss=0.2, usv_pattern="orbit", orbit_rate=0.03))
         factors, results = [], []
         for i in range(args.repeats):
-            result = replay(bag, pathlib.Path(tmp) / f"out{i}", ["-p", "accel_noise_variance:=1e-6"], progress=False)
+            result = replay(bag, pathlib.Path(tmp) / f"out{i}", ["-p", "accel_noise_variance:=1e-6", *EXTRA], progress=False)
             factors.append(result.sim_time / result.wall_time)
             results.append(result)
     median = statistics.median(factors)

@@ -130,6 +130,18 @@ def test_bag_without_foa_topic_is_refused(tmp_path):
         replay(path, tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
 
 
+def test_bag_with_no_complete_chunk_is_refused_clearly(bag, tmp_path):
+    import shutil
+
+    path, _, _ = bag
+    damaged = tmp_path / "damaged"
+    shutil.copytree(path, damaged)
+    mcap_file = next(damaged.glob("*.mcap"))
+    mcap_file.write_bytes(mcap_file.read_bytes()[:2000])
+    with pytest.raises(ReplayError, match="cannot open bag"):
+        replay(damaged, tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+
+
 def test_missing_bag_is_refused(tmp_path):
     with pytest.raises(ReplayError, match="cannot open bag"):
         replay(tmp_path / "nothing_here", tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
@@ -152,3 +164,20 @@ def test_cli_replay_prints_summary(bag, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "ignored topics (not estimator inputs): /extra/chatter" in proc.stdout
     assert "estimates ->" in proc.stdout
+
+
+def test_truncated_bag_replays_what_can_be_read(tmp_path):
+    # rosbags writes MCAP chunks of about 1 MiB: this bag needs several for a cut to leave
+    # complete ones.
+    damaged = tmp_path / "damaged"
+    counts, _ = write_bag(damaged, Scenario(steps=2700, t0=1.0, seed=2, usv_pattern="orbit", depth_std=0.01),
+                          extra_topic=False)
+    mcap_file = next(damaged.glob("*.mcap"))
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[: int(len(data) * 0.75)])    # a recorder killed mid-run
+    result = replay(damaged, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8"], progress=False,
+                    domain_id=TEST_DOMAIN_ID)
+    assert "damaged" in result.read_error
+    played = result.messages_played["/usv/acoustic/foa"]
+    assert 0 < played < counts["/usv/acoustic/foa"]
+    assert result.estimates > 0

@@ -48,15 +48,42 @@ class BagReadError(RuntimeError):
     pass
 
 
+def _mcap_files(path: pathlib.Path):
+    if path.is_file() and path.suffix == ".mcap":
+        return [path]
+    return sorted(path.glob("*.mcap")) if path.is_dir() else []
+
+
+def _scan_mcap(path: pathlib.Path, topics=None) -> Iterator[BagMessage]:
+    """Read an MCAP file front to back without its index or summary (what a recorder that
+    was killed leaves), as far as its records are complete."""
+    from mcap.reader import NonSeekingReader
+
+    for file in _mcap_files(path):
+        with open(file, "rb") as fh:
+            reader = NonSeekingReader(fh, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
+                yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, bytes(message.data))
+
+
 def read_messages(path, topics=None) -> Iterator[BagMessage]:
     """Every message of the bag at `path` (in log-time order), as raw CDR.
 
     A truncated or damaged bag yields what can be read, then raises BagReadError saying where
-    it stopped.
+    it stopped. An MCAP bag whose index or summary is missing (a killed recorder) is read by a
+    front-to-back scan instead.
     """
     path = pathlib.Path(path)
     if not path.exists():
         raise BagReadError(f"no bag at {path}")
+    try:
+        with AnyReader([path], default_typestore=typestore()):
+            pass
+    except Exception as exc:
+        if not _mcap_files(path):
+            raise BagReadError(f"bag {path} could not be opened: {exc}") from exc
+        yield from _scan_damaged(path, topics, exc)
+        return
     count = 0
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
@@ -70,10 +97,35 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
         raise BagReadError(f"bag {path} could not be read past message {count}: {exc}") from exc
 
 
+def _scan_damaged(path, topics, why) -> Iterator[BagMessage]:
+    count = 0
+    try:
+        for msg in _scan_mcap(path, topics):
+            count += 1
+            yield msg
+    except Exception as exc:
+        raise BagReadError(f"bag {path} is damaged ({why}); read {count} messages before: {exc}") from exc
+    raise BagReadError(f"bag {path} is damaged ({why}); read all {count} complete messages by a scan")
+
+
 def bag_topics(path) -> dict:
-    """{topic: message type} of a bag."""
-    with AnyReader([pathlib.Path(path)], default_typestore=typestore()) as reader:
-        return {c.topic: c.msgtype for c in reader.connections}
+    """{topic: message type} of a bag (by a scan for a damaged MCAP bag)."""
+    path = pathlib.Path(path)
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            return {c.topic: c.msgtype for c in reader.connections}
+    except Exception:
+        if not _mcap_files(path):
+            raise
+        topics = {}
+        try:
+            for msg in _scan_mcap(path):
+                topics.setdefault(msg.topic, msg.msgtype)
+        except Exception:
+            pass
+        if not topics:
+            raise
+        return topics
 
 
 class BagWriter:

@@ -177,9 +177,11 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         writer = BagWriter(bag_out)
         messages = []
         try:
-            messages = list(read_messages(bag, topics=set(inputs)))
-        except BagReadError as exc:
+            for msg in read_messages(bag, topics=set(inputs)):
+                messages.append(msg)
+        except BagReadError as exc:       # keep what was read before the damage
             result.read_error = str(exc)
+        messages.sort(key=lambda m: m.log_time_ns)   # a scan reads chunks in file order
         if not messages:
             raise ReplayError(f"bag {bag} holds no messages on {sorted(inputs)}"
                               + (f" ({result.read_error})" if result.read_error else ""))

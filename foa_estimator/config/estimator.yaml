@@ -21,6 +21,7 @@ estimator:
     default_gps_position_std: 2.0  # USV position std when a fix has no covariance [m] (> 0, <= 1000)
     default_gps_velocity_std: 0.1  # USV velocity std when a velocity has no covariance [m/s] (> 0, <= 100)
     path_length: 1000  # poses kept in the published estimate path (>= 1, <= 1000000)
+    path_publish_every: 10  # publish the (growing) path every this many estimates; it is for display (>= 1, <= 1000000)
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["auv_sim", "usv_sim"]  # lockstep participants whose outputs this node reads
     step_period: 3.0  # lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay) [s] (>= 0, <= 600)

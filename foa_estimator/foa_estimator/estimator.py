@@ -357,13 +357,13 @@ class FoaTracker:
         return phi @ x, _make_pd(phi @ P @ phi.T + process_noise(dt, self.config.accel_noise_variance),
                                  self.config.min_variance)
 
-    def _scalar_update(self, x, P, innovation, H, R):
+    def _scalar_update(self, x, P, innovation, H, R, make_pd=True):
         S = float(H @ P @ H + R)
         K = P @ H / S
         x = x + K * innovation
         I_KH = np.eye(STATE_DIM) - np.outer(K, H)
         P = I_KH @ P @ I_KH.T + R * np.outer(K, K)   # Joseph form
-        return x, _make_pd(P, self.config.min_variance), S
+        return x, (_make_pd(P, self.config.min_variance) if make_pd else P), S
 
     def _depth_updates(self, x, P, cursor, now):
         used = 0
@@ -433,7 +433,7 @@ class FoaTracker:
             if self.config.method == "iterated_ekf":
                 x, P = self._iterated_update(x, P, obs, R, g, H)
             else:
-                x, P = self._window_updates(x, P, obs.time)
+                x, P = self._window_updates(x, P, obs.time, newest=(g, H, xs, terms))
         except mm.MeasurementModelError:
             self.counters["foa_model_undefined"] += 1
             return x, P, nis, False, loglik
@@ -470,18 +470,20 @@ class FoaTracker:
         P = I_KH @ P_prior @ I_KH.T + R * np.outer(K, K)
         return x, _make_pd(P, self.config.min_variance)
 
-    def _window_updates(self, x, P, now):
-        """The paper's sequential EKF over the window, newest first (k = 0 .. N-1)."""
-        for obs in reversed(self.window):
+    def _window_updates(self, x, P, now, newest=None):
+        """The paper's sequential EKF over the window, newest first (k = 0 .. N-1).
+        newest: the model at x for the newest FOA, already evaluated for the gate."""
+        for i, obs in enumerate(reversed(self.window)):
             try:
-                g, H, xs = self._h(x, obs, now)
+                g, H, xs, terms = newest if (i == 0 and newest is not None) else self._h(x, obs, now, with_terms=True)
             except mm.MeasurementModelError:
                 self.counters["foa_model_undefined"] += 1
                 continue
             step = (self.window[-1].time - self.window[0].time) / max(len(self.window) - 1, 1)
-            R = self._foa_variance(obs, xs) + self._wander_variance(obs, obs.time - now, step)
-            x, P, _ = self._scalar_update(x, P, obs.frequency - g, H, R)
-        return x, P
+            R = self._foa_variance(obs, xs, terms) + self._wander_variance(obs, obs.time - now, step)
+            # Joseph form keeps P symmetric PSD step by step; repair it once at the end.
+            x, P, _ = self._scalar_update(x, P, obs.frequency - g, H, R, make_pd=False)
+        return x, _make_pd(P, self.config.min_variance)
 
     def _prune(self, hyps: List[Hypothesis]) -> List[Hypothesis]:
         if len(hyps) <= 1:

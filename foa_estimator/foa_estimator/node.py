@@ -54,6 +54,7 @@ PARAMS = (
     Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True),
     Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True),
     Param("path_length", 1000, "poses kept in the published estimate path", "", low=1, high=1_000_000),
+    Param("path_publish_every", 10, "publish the (growing) path every this many estimates; it is for display", "", low=1, high=1_000_000),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["auv_sim", "usv_sim"], "lockstep participants whose outputs this node reads"),
     Param("step_period", 3.0, "lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay)", "s", low=0.0, high=600.0),
@@ -291,8 +292,9 @@ class EstimatorNode(Node):
         self._path.poses.append(pose)
         del self._path.poses[:-self.params["path_length"]]
         self._path.header.stamp = msg.header.stamp
-        self._path_pub.publish(self._path)
         self.estimates_published += 1
+        if self.estimates_published % self.params["path_publish_every"] == 1 or self.params["path_publish_every"] == 1:
+            self._path_pub.publish(self._path)
         self.last_estimate = msg
         self._publish_diagnostics(msg, estimate)
 
