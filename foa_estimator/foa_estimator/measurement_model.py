@@ -101,20 +101,7 @@ def foa_jacobian(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
     dg/dv_u = f0 a / b^2 e and dg/dp_u = f0 (I - e e') (b v_s - a v_u) / (l b^2), with
     a = c0 - v_s_perp and b = c0 - v_u_perp (model.md).
     """
-    _check_finite(f0=f0)
-    geo = geometry(p_u, v_u, p_s, v_s)
-    a, b = _terms(geo, c0)
-    f0 = np.asarray(f0, dtype=float)
-    e = geo.direction
-    v_u = np.asarray(v_u, dtype=float)
-    v_s = np.asarray(v_s, dtype=float)
-    w = b[..., None] * v_s - a[..., None] * v_u
-    # (I - e e') w without forming the projector.
-    w_perp = w - np.einsum("...i,...i->...", e, w)[..., None] * e
-    jac = np.empty(np.broadcast_shapes(e.shape[:-1] + (STATE_DIM,)), dtype=float)
-    jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
-    jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
-    return jac
+    return foa_terms(p_u, v_u, p_s, v_s, f0, c0).jacobian
 
 
 @dataclass(frozen=True)
@@ -151,13 +138,8 @@ def foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0):
 
     Returns (dg/dv_s, shape (..., 3) [Hz/(m/s)]; dg/dc, shape (...) [Hz/(m/s)]).
     """
-    _check_finite(f0=f0)
-    geo = geometry(p_u, v_u, p_s, v_s)
-    a, b = _terms(geo, c0)
-    f0 = np.asarray(f0, dtype=float)
-    dg_dvs = -(f0 / b)[..., None] * geo.direction
-    dg_dc = f0 * (b - a) / b ** 2
-    return dg_dvs, dg_dc
+    terms = foa_terms(p_u, v_u, p_s, v_s, f0, c0)
+    return terms.d_usv_velocity, terms.d_sound_speed
 
 
 def propagated_foa_variance(p_u, v_u, p_s, v_s, f0, c0, usv_velocity_cov, sound_speed_var):
