@@ -181,3 +181,33 @@ def test_truncated_bag_replays_what_can_be_read(tmp_path):
     played = result.messages_played["/usv/acoustic/foa"]
     assert 0 < played < counts["/usv/acoustic/foa"]
     assert result.estimates > 0
+
+
+def test_rate_mode_drives_an_estimator_in_another_process(tmp_path, ros_context):
+    import rclpy
+
+    from foa_bringup.replay import play_at_rate
+
+    path = tmp_path / "rate_bag"
+    write_bag(path, Scenario(steps=25, seed=1, usv_pattern="orbit", depth_std=0.01), extra_topic=False)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(TEST_DOMAIN_ID)}
+    estimator = subprocess.Popen(["estimator_node", "--ros-args", "-p", "accel_noise_variance:=1e-8",
+                                  "-p", "use_sim_time:=true"], env=env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    listener = rclpy.create_node("rate_listener", context=ros_context)
+    received = []
+    listener.create_subscription(AuvStateEstimate, "/auv/estimate", received.append, SENSOR_QOS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(listener)
+    try:
+        spin_until(executor, lambda: listener.count_subscribers("/usv/acoustic/foa") > 0
+                   and listener.count_publishers("/auv/estimate") > 0, 20.0, "estimator_node did not come up")
+        played = play_at_rate(path, 25.0, domain_id=TEST_DOMAIN_ID)
+        assert played > 100
+        spin_until(executor, lambda: len(received) >= 5, 20.0, lambda: f"only {len(received)} estimates")
+    finally:
+        import signal
+
+        os.killpg(estimator.pid, signal.SIGINT)
+        estimator.communicate(timeout=20)
+        executor.shutdown()

@@ -238,8 +238,10 @@ def write_csv(path, estimates):
                           repr(float(e.normalized_innovation_squared))])
 
 
-def play_at_rate(bag, rate: float, ros_args=(), topics=None):
-    """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording)."""
+def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, match_timeout_s=10.0):
+    """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording).
+
+    Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first."""
     import rclpy
     from rclpy.context import Context
 
@@ -250,12 +252,16 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None):
         raise ReplayError("--rate must be > 0")
     available = bag_topics(bag)
     context = Context()
-    rclpy.init(context=context, args=["foa_replay", "--ros-args", *ros_args] if ros_args else None)
+    kwargs = {"domain_id": domain_id} if domain_id is not None else {}
+    rclpy.init(context=context, args=["foa_replay", "--ros-args", *ros_args] if ros_args else None, **kwargs)
     try:
         node = rclpy.create_node("bag_player_rate", context=context)
         pubs = {t: node.create_publisher(classes[m], t, SENSOR_QOS) for t, m in available.items()
                 if m in classes and (topics is None or t in topics)}
         clock = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+        deadline = time.monotonic() + match_timeout_s
+        while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+            time.sleep(0.05)
         first, wall0, played = None, time.monotonic(), 0
         for msg in read_messages(bag, topics=set(pubs)):
             first = msg.log_time_ns if first is None else first
