@@ -54,15 +54,20 @@ def init_times(repeats=10):
 
 
 def nees(method, runs):
-    per_run = []
+    """(average NEES, median of per-run NEES, initialised runs, first-estimate pings, initial errors)."""
+    per_run, first, init_err = [], [], []
     for seed in range(runs):
         foas, depths, truth = Scenario(steps=50, seed=seed, usv_pattern="zigzag", **NOISE).run()
         tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6))
         estimates = feed(tracker, foas, depths)
-        ks = [k for k, e in enumerate(estimates) if e is not None][3:]
+        ks = [k for k, e in enumerate(estimates) if e is not None]
+        if not ks:
+            continue
+        first.append(ks[0])
+        init_err.append(np.linalg.norm(estimates[ks[0]].x[:3] - truth[ks[0]][:3]))
         per_run.append(np.mean([(estimates[k].x - truth[k]) @ np.linalg.solve(estimates[k].P, estimates[k].x - truth[k])
-                                for k in ks]))
-    return float(np.mean(per_run)), float(np.median(per_run))
+                                for k in ks[3:]]))
+    return float(np.mean(per_run)), float(np.median(per_run)), len(first), first, init_err
 
 
 def main():
@@ -80,9 +85,12 @@ def main():
           f"(target <= 0.5 s: ratio {med / 0.5:.2f})")
     low, high = chi2.ppf([0.025, 0.975], 6 * args.runs) / args.runs
     for method in METHODS:
-        mean, median = nees(method, args.runs)
-        print(f"{method}: average NEES {mean:.2f} (median of runs {median:.2f}) over {args.runs} runs; "
+        mean, median, initialised, first, init_err = nees(method, args.runs)
+        print(f"{method}: average NEES {mean:.2f} (median of runs {median:.2f}) over {initialised} runs; "
               f"95% interval [{low:.2f}, {high:.2f}]")
+    print(f"initialisation without prior: {initialised}/{args.runs} runs within 50 pings; first estimate at ping "
+          f"{np.median(first):.0f} (median, max {max(first)}); initial position error median {np.median(init_err):.1f} m, "
+          f"90th percentile {np.percentile(init_err, 90):.1f} m")
 
 
 if __name__ == "__main__":
