@@ -117,3 +117,21 @@ def test_propagated_variance_matches_sampling(seed):
     sampled = np.var(mm.foa(p_u, v_u, p_s, vs, F0, c[:, None].repeat(1, 1)[:, 0]))
     # First order is accurate here (perturbations tiny against c); allow sampling error.
     assert sampled == pytest.approx(predicted, rel=0.05)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_single_pair_fast_path_equals_vectorised(seed):
+    p_u, v_u, p_s, v_s = _random_geometry(np.random.default_rng(seed))
+    fast = mm.foa_terms_single(p_u, v_u, p_s, v_s, F0, C0)
+    full = mm.foa_terms(p_u, v_u, p_s, v_s, F0, C0)
+    for name in ("foa", "jacobian", "d_usv_velocity", "d_sound_speed", "distance"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(full, name), rtol=1e-13, atol=1e-13, err_msg=name)
+
+
+def test_single_pair_fast_path_guards():
+    with pytest.raises(mm.MeasurementModelError, match="p_u"):
+        mm.foa_terms_single([0, np.nan, 0], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
+    with pytest.raises(mm.MeasurementModelError, match="undefined"):
+        mm.foa_terms_single([1, 1, 1], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
+    with pytest.raises(mm.MeasurementModelError, match="sound speed"):
+        mm.foa_terms_single([0, 0, 0], [C0, 0, 0], [10, 0, 0], [0, 0, 0], F0, C0)

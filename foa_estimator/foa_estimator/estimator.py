@@ -406,8 +406,8 @@ class FoaTracker:
             dt -= float(np.linalg.norm(obs.usv_position - p_at_reception)) / self.config.sound_speed
         xs = x.copy()
         xs[POSITION] += dt * x[VELOCITY]
-        terms = mm.foa_terms(xs[POSITION], xs[VELOCITY], obs.usv_position, obs.usv_velocity,
-                             obs.carrier_frequency, self.config.sound_speed)
+        terms = mm.foa_terms_single(xs[POSITION], xs[VELOCITY], obs.usv_position, obs.usv_velocity,
+                                    obs.carrier_frequency, self.config.sound_speed)
         jac = terms.jacobian.copy()
         jac[VELOCITY] += dt * jac[POSITION]
         if with_terms:

@@ -18,6 +18,7 @@ MIN_DENOMINATOR_FRACTION of the sound speed raise MeasurementModelError with the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,6 +132,40 @@ def foa_terms(p_u, v_u, p_s, v_s, f0, c0) -> FoaTerms:
     jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
     jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
     return FoaTerms(f0 * a / b, jac, -(f0 / b)[..., None] * e, f0 * (b - a) / b ** 2, geo.distance)
+
+
+def foa_terms_single(p_u, v_u, p_s, v_s, f0: float, c0: float) -> FoaTerms:
+    """foa_terms for one AUV-USV pair (3-vectors), in plain float arithmetic.
+
+    Same formulas and guards as foa_terms; numpy's per-call overhead dominates for single
+    3-vectors, and this is the estimator's per-FOA hot path (a test checks both agree).
+    """
+    pu, vu, ps, vs = (np.asarray(a, dtype=float).tolist() for a in (p_u, v_u, p_s, v_s))
+    f0, c0 = float(f0), float(c0)
+    values = pu + vu + ps + vs + [f0, c0]
+    if not all(math.isfinite(v) for v in values):
+        _check_finite(p_u=p_u, v_u=v_u, p_s=p_s, v_s=v_s, f0=f0, c0=c0)
+    if c0 <= 0:
+        raise MeasurementModelError(f"sound speed must be positive, got {c0}")
+    d = [ps[i] - pu[i] for i in range(3)]
+    distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    if distance < MIN_DISTANCE:
+        raise MeasurementModelError(
+            f"AUV and USV closer than {MIN_DISTANCE} m: the propagation direction is undefined")
+    e = [d[i] / distance for i in range(3)]
+    a = c0 - (vs[0] * e[0] + vs[1] * e[1] + vs[2] * e[2])
+    b = c0 - (vu[0] * e[0] + vu[1] * e[1] + vu[2] * e[2])
+    if b < MIN_DENOMINATOR_FRACTION * c0:
+        raise MeasurementModelError(
+            f"AUV radial speed too close to the sound speed (c0 - v_u_perp = {b:.6g} m/s): "
+            "the Doppler model is singular there")
+    w = [b * vs[i] - a * vu[i] for i in range(3)]
+    we = w[0] * e[0] + w[1] * e[1] + w[2] * e[2]
+    kp = f0 / (distance * b * b)
+    kv = f0 * a / (b * b)
+    jac = [kp * (w[i] - we * e[i]) for i in range(3)] + [kv * e[i] for i in range(3)]
+    return FoaTerms(np.float64(f0 * a / b), np.array(jac), np.array([-(f0 / b) * e[i] for i in range(3)]),
+                    np.float64(f0 * (b - a) / (b * b)), np.float64(distance))
 
 
 def foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0):
