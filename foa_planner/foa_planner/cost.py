@@ -1,0 +1,118 @@
+"""The receding-horizon trajectory cost of eqs. 17-22, vectorised over particles and steps.
+
+Pure numpy, no rclpy. For candidate USV inputs U (P particles x (M+1) steps x [v, omega]):
+- the USV is predicted by eq. 22 from its current state: x_s(i+k+1) = x_s(i+k) +
+  [v cos psi, v sin psi, 0, omega] T0;
+- the AUV by the constant-velocity model from the current estimate: x_u(i+k) = F^k x_hat;
+- the window ending at step i+k holds the last N USV states, measured ones (the past) and
+  predicted ones (the plan) mixed;
+- F1(k) = sum over the 3 position axes of sqrt(CRLB) of that window (eq. 17, using the
+  estimator's Fisher information, measurement_model.fisher_information), F2(k) = d1 + d2
+  (eq. 18), F3(k) = |theta_v| (eq. 19, wrapped), F = sum_k a1 F1 + a2 F2 + a3 F3 (eqs. 20-21).
+A window whose FIM is singular or ill-conditioned gives F1 = inf: the particle cannot win.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from foa_estimator import measurement_model as mm
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    horizon: int = 5                  # M: future steps beyond the current one
+    window_size: int = 8              # N
+    step_period: float = 3.0          # T0 [s]
+    weights: tuple = (1.0, 0.1, 1.0)  # alpha1, alpha2, alpha3 (the paper's)
+    carrier_frequency: float = 10000.0
+    sound_speed: float = 1500.0
+    usv_velocity_std: float = 0.0     # GPS velocity noise in the FIM (0: acoustic noise only, as the paper)
+    depth_std: float = 0.1            # sigma_z [m]
+
+
+@dataclass(frozen=True)
+class CostTerms:
+    f1: np.ndarray     # (P,) summed over the horizon
+    f2: np.ndarray
+    f3: np.ndarray
+    total: np.ndarray
+    per_step: np.ndarray  # (P, M+1, 3): F1, F2, F3 per step
+
+
+def wrap(angle):
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def predict_usv(state, inputs, step_period):
+    """USV states [x, y, z, psi] for k = 0..M+1 under inputs (..., M+1, 2); (..., M+2, 4).
+
+    Position and velocity at step k use the input of step k (eq. 22)."""
+    inputs = np.asarray(inputs, dtype=float)
+    v, omega = inputs[..., 0], inputs[..., 1]
+    psi0 = state[3]
+    psi = psi0 + np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(omega * step_period, axis=-1)], axis=-1)
+    dx = v * np.cos(psi[..., :-1]) * step_period
+    dy = v * np.sin(psi[..., :-1]) * step_period
+    x = state[0] + np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(dx, axis=-1)], axis=-1)
+    y = state[1] + np.concatenate([np.zeros(v.shape[:-1] + (1,)), np.cumsum(dy, axis=-1)], axis=-1)
+    z = np.full_like(x, state[2])
+    return np.stack([x, y, z, psi], axis=-1)
+
+
+def tracking_terms(usv_xy, usv_course, auv_xy, auv_velocity_xy):
+    """(d1, d2, |theta_v|): horizontal USV-AUV distance, distance from the USV to the line
+    through the AUV along its velocity, and the wrapped angle between the two courses."""
+    rel = np.asarray(usv_xy) - np.asarray(auv_xy)
+    d1 = np.linalg.norm(rel, axis=-1)
+    vel = np.asarray(auv_velocity_xy, dtype=float)
+    speed = np.linalg.norm(vel, axis=-1)
+    unit = vel / np.maximum(speed, 1e-9)[..., None]
+    cross = rel[..., 0] * unit[..., 1] - rel[..., 1] * unit[..., 0]
+    d2 = np.where(speed > 1e-9, np.abs(cross), d1)
+    auv_course = np.arctan2(vel[..., 1], vel[..., 0])
+    theta = np.abs(wrap(auv_course - np.asarray(usv_course)))
+    return d1, d2, theta
+
+
+def evaluate(inputs, x_hat, usv_state, past_positions, past_velocities, config: CostConfig) -> CostTerms:
+    """Cost of every particle. inputs: (P, M+1, 2); x_hat: (6,) AUV estimate now;
+    usv_state: [x, y, z, psi] now; past_positions/velocities: (N-1, 3) measured USV states of
+    the N-1 steps before now, oldest first."""
+    cfg = config
+    inputs = np.asarray(inputs, dtype=float)
+    P, K = inputs.shape[0], inputs.shape[1]          # K = M + 1
+    N, T0 = cfg.window_size, cfg.step_period
+    states = predict_usv(np.asarray(usv_state, dtype=float), inputs, T0)[:, :K]      # (P, K, 4)
+    v_plan = np.stack([inputs[..., 0] * np.cos(states[..., 3]), inputs[..., 0] * np.sin(states[..., 3]),
+                       np.zeros((P, K))], axis=-1)                                   # (P, K, 3)
+    past_p = np.broadcast_to(np.asarray(past_positions, dtype=float)[-(N - 1):], (P, N - 1, 3))
+    past_v = np.broadcast_to(np.asarray(past_velocities, dtype=float)[-(N - 1):], (P, N - 1, 3))
+    all_p = np.concatenate([past_p, states[..., :3]], axis=1)                        # (P, N-1+K, 3)
+    all_v = np.concatenate([past_v, v_plan], axis=1)
+    idx = np.arange(K)[:, None] + np.arange(N)[None, :]                             # (K, N)
+    win_p, win_v = all_p[:, idx], all_v[:, idx]                                      # (P, K, N, 3)
+    dt = ((np.arange(N) - (N - 1)) * T0)[None, :].repeat(K, axis=0)                  # (K, N)
+    x_k = np.stack([mm.transition(k * T0) @ x_hat for k in range(K)])               # (K, 6)
+    x_b = np.broadcast_to(x_k, (P, K, 6))
+    window_auv = mm.window_states(x_b, np.broadcast_to(dt, (P, K, N)))
+    distance = np.linalg.norm(win_p - window_auv[..., :3], axis=-1)
+    variance = mm.foa_noise_variance(np.maximum(distance, mm.MIN_DISTANCE * 10), cfg.carrier_frequency)
+    variance = variance + (cfg.carrier_frequency / cfg.sound_speed) ** 2 * cfg.usv_velocity_std ** 2
+    f1 = np.full((P, K), np.inf)
+    try:
+        info = mm.fisher_information(x_b, np.broadcast_to(dt, (P, K, N)), win_p, win_v, cfg.carrier_frequency,
+                                     cfg.sound_speed, variance, np.zeros((P, K, 1)), cfg.depth_std ** 2)
+        bound = mm.crlb(info).bound
+        f1 = np.sum(np.sqrt(bound[..., :3]), axis=-1)
+    except mm.MeasurementModelError:
+        pass    # an undefined geometry (e.g. coincident vehicles) leaves F1 infinite
+    d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])
+    f2 = d1 + d2
+    per_step = np.stack([f1, f2, theta], axis=-1)
+    a1, a2, a3 = cfg.weights
+    total = np.sum(a1 * f1 + a2 * f2 + a3 * theta, axis=-1)
+    total = np.where(np.isfinite(total), total, np.inf)
+    return CostTerms(np.sum(f1, axis=-1), np.sum(f2, axis=-1), np.sum(theta, axis=-1), total, per_step)

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>foa_planner</name>
+  <version>0.1.0</version>
+  <description>USV trajectory planning for FOA tracking: the CRLB-based receding-horizon cost (eqs. 17-22), linearly-decreasing-inertia PSO, and the paper's baseline trajectories.</description>
+  <maintainer email="maintainers@foa-nav.org">FOA navigation maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>foa_estimator</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,24 @@
+"""ament_python build of foa_planner."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "foa_planner"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="FOA navigation maintainers",
+    maintainer_email="maintainers@foa-nav.org",
+    description="USV trajectory planner: CRLB cost, LDIW-PSO and baseline trajectories.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)
