@@ -85,6 +85,7 @@ def _loop_reference(inputs, x_hat, usv_state, past_p, past_v, cfg):
             info = mm.fisher_information(x_k, dt, wp, wv, cfg.carrier_frequency, cfg.sound_speed, var, [0.0],
                                          cfg.depth_std ** 2)
             f1 = float(np.sum(np.sqrt(mm.crlb(info).bound[:3])))
+            f1 = f1 if math.isfinite(f1) else cfg.unobservable_f1
             d1, d2, th = tracking_terms(plan_p[k][:2], plan_psi[k], x_k[:2], x_k[3:5])
             a1, a2, a3 = cfg.weights
             total += a1 * f1 + a2 * (d1 + d2) + a3 * th
@@ -103,3 +104,12 @@ def test_vectorised_cost_equals_per_particle_loop():
     fast = evaluate(inputs, X_HAT, usv_state, p, v, cfg).total
     slow = _loop_reference(inputs, X_HAT, usv_state, p, v, cfg)
     np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=0)
+
+
+def test_unobservable_window_scores_the_penalty_not_infinity():
+    K = CFG.horizon + 1
+    behind = np.stack([np.arange(-7, 0) * 6.0 - 30.0, np.zeros(7), np.zeros(7)], axis=-1)
+    p, v = _past(behind)
+    terms = evaluate(np.tile([2.0, 0.0], (2, K, 1)), X_HAT, [-30.0, 0.0, 0.0, 0.0], p, v, CFG)
+    assert np.all(np.isfinite(terms.total))
+    assert np.any(terms.per_step[..., 0] == CFG.unobservable_f1)

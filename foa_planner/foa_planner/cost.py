@@ -9,7 +9,11 @@ Pure numpy, no rclpy. For candidate USV inputs U (P particles x (M+1) steps x [v
 - F1(k) = sum over the 3 position axes of sqrt(CRLB) of that window (eq. 17, using the
   estimator's Fisher information, measurement_model.fisher_information), F2(k) = d1 + d2
   (eq. 18), F3(k) = |theta_v| (eq. 19, wrapped), F = sum_k a1 F1 + a2 F2 + a3 F3 (eqs. 20-21).
-A window whose FIM is singular or ill-conditioned gives F1 = inf: the particle cannot win.
+A window whose FIM is singular or ill-conditioned (a straight USV track, say) scores
+F1 = `unobservable_f1`, a large finite penalty: the window ending now is the same for every
+candidate, so an infinite value there would leave no plan to choose; later windows differ, and
+the penalty steers the swarm towards observable ones. A model error (coincident vehicles)
+gives an infinite cost: that particle cannot win.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ class CostConfig:
     sound_speed: float = 1500.0
     usv_velocity_std: float = 0.0     # GPS velocity noise in the FIM (0: acoustic noise only, as the paper)
     depth_std: float = 0.1            # sigma_z [m]
+    unobservable_f1: float = 1e4      # F1 of a window whose FIM is singular or ill-conditioned [m]
 
 
 @dataclass(frozen=True)
@@ -107,6 +112,7 @@ def evaluate(inputs, x_hat, usv_state, past_positions, past_velocities, config: 
                                      cfg.sound_speed, variance, np.zeros((P, K, 1)), cfg.depth_std ** 2)
         bound = mm.crlb(info).bound
         f1 = np.sum(np.sqrt(bound[..., :3]), axis=-1)
+        f1 = np.where(np.isfinite(f1), f1, cfg.unobservable_f1)
     except mm.MeasurementModelError:
         pass    # an undefined geometry (e.g. coincident vehicles) leaves F1 infinite
     d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])

@@ -1,0 +1,141 @@
+"""One planning step: the optimised trajectory (LDIW-PSO on the eqs. 17-22 cost), or one of
+the paper's baselines, or the safe pattern when there is no usable estimate.
+
+Pure numpy, no rclpy (planner_node wraps it). Modes:
+- `optimized`: bounds of eq. 22 on every step of the horizon, v in [0.9 v_bar, v_bar] with
+  v_bar = 1.15 |v_u_xy| floored at `min_reference_speed` (a slow or stopped AUV), omega in
+  [-max_turn_rate, max_turn_rate]; warm start from the previous plan shifted by one step;
+- `straight`: hold the course at v_bar;
+- `linear_follow`: steer straight at the AUV estimate (least turning);
+- `sin_follow_1..3`: steer at a point offset from the AUV across its track by
+  A sin(2 pi t / period) (the three (A, period) pairs in config; _1 turns most often);
+- `safe_pattern` (not selectable, used when the estimate is missing, NaN, not tracking, or
+  stale): a slow circle, whose changing geometry helps the estimator initialise.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from foa_planner.cost import CostConfig, evaluate, predict_usv, wrap
+from foa_planner.pso import PsoConfig, minimise
+
+MODES = ("optimized", "straight", "linear_follow", "sin_follow_1", "sin_follow_2", "sin_follow_3")
+SAFE = "safe_pattern"
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    mode: str = "optimized"
+    cost: CostConfig = CostConfig()
+    pso: PsoConfig = PsoConfig()
+    max_turn_rate: float = 0.2            # [rad/s]
+    speed_factor: float = 1.15            # v_bar = factor |v_u_xy| (eq. 22)
+    lower_speed_fraction: float = 0.9     # v >= fraction v_bar (eq. 22)
+    min_reference_speed: float = 1.0      # [m/s] floor of v_bar
+    sin_amplitudes: tuple = (30.0, 40.0, 50.0)    # [m] sin_follow_1..3
+    sin_periods: tuple = (60.0, 120.0, 180.0)     # [s]
+    safe_speed: float = 1.5               # [m/s]
+    safe_turn_rate: float = 0.05          # [rad/s]
+    seed: int = 0
+
+    def validate(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if not (self.max_turn_rate > 0 and self.speed_factor > 0 and 0 < self.lower_speed_fraction <= 1
+                and self.min_reference_speed > 0):
+            raise ValueError("turn rate, speed factor and speeds must be positive, lower_speed_fraction in (0, 1]")
+        if len(self.sin_amplitudes) != 3 or len(self.sin_periods) != 3 or min(self.sin_periods) <= 0:
+            raise ValueError("three sin_follow amplitudes and positive periods are needed")
+
+
+@dataclass
+class Plan:
+    speed: float
+    turn_rate: float
+    mode: str
+    reason: str = ""
+    f1: float = float("nan")
+    f2: float = float("nan")
+    f3: float = float("nan")
+    total: float = float("nan")
+    solve_time: float = 0.0
+    iterations: int = 0
+    evaluations: int = 0
+    inputs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+
+class Planner:
+    def __init__(self, config: PlannerConfig = PlannerConfig()):
+        config.validate()
+        self.config = config
+        self._rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0x504C414E]))
+        self._previous: Optional[np.ndarray] = None
+
+    def reference_speed(self, x_hat) -> float:
+        return max(self.config.speed_factor * math.hypot(x_hat[3], x_hat[4]), self.config.min_reference_speed)
+
+    def safe(self, usv_state, reason: str) -> Plan:
+        self._previous = None
+        cfg = self.config
+        inputs = np.tile([cfg.safe_speed, cfg.safe_turn_rate], (cfg.cost.horizon + 1, 1))
+        path = predict_usv(np.asarray(usv_state, dtype=float), inputs, cfg.cost.step_period)[:, :3]
+        return Plan(cfg.safe_speed, cfg.safe_turn_rate, SAFE, reason, inputs=inputs, path=path)
+
+    def step(self, x_hat, usv_state, past_positions, past_velocities, now: float) -> Plan:
+        x_hat = np.asarray(x_hat, dtype=float)
+        usv_state = np.asarray(usv_state, dtype=float)
+        if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
+            return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
+        cfg = self.config
+        K = cfg.cost.horizon + 1
+        v_bar = self.reference_speed(x_hat)
+        started = time.perf_counter()
+        if cfg.mode == "optimized":
+            lower = np.tile([cfg.lower_speed_fraction * v_bar, -cfg.max_turn_rate], K)
+            upper = np.tile([v_bar, cfg.max_turn_rate], K)
+            initial = None
+            if self._previous is not None:
+                shifted = np.concatenate([self._previous[1:], self._previous[-1:]])
+                initial = shifted.ravel()[None, :]
+
+            def cost(flat):
+                return evaluate(flat.reshape(-1, K, 2), x_hat, usv_state, past_positions, past_velocities,
+                                cfg.cost).total
+
+            result = minimise(cost, lower, upper, cfg.pso, self._rng, initial=initial)
+            inputs = result.best.reshape(K, 2)
+            iterations, evaluations = result.iterations, result.evaluations
+            if not np.isfinite(result.best_cost):
+                return self.safe(usv_state, "no finite cost in the swarm (unobservable geometry)")
+        else:
+            inputs = np.tile(self._baseline_input(x_hat, usv_state, v_bar, now), (K, 1))
+            iterations = evaluations = 0
+        solve_time = time.perf_counter() - started
+        terms = evaluate(inputs[None], x_hat, usv_state, past_positions, past_velocities, cfg.cost)
+        self._previous = inputs if cfg.mode == "optimized" else None
+        path = predict_usv(usv_state, inputs, cfg.cost.step_period)[:, :3]
+        speed = float(np.clip(inputs[0, 0], 0.0, None))
+        turn = float(np.clip(inputs[0, 1], -cfg.max_turn_rate, cfg.max_turn_rate))
+        return Plan(speed, turn, cfg.mode, "", float(terms.f1[0]), float(terms.f2[0]), float(terms.f3[0]),
+                    float(terms.total[0]), solve_time, iterations, evaluations, inputs, path)
+
+    def _baseline_input(self, x_hat, usv_state, v_bar, now):
+        cfg = self.config
+        if cfg.mode == "straight":
+            return np.array([v_bar, 0.0])
+        target = x_hat[:2].copy()
+        if cfg.mode.startswith("sin_follow_"):
+            n = int(cfg.mode[-1]) - 1
+            course = math.atan2(x_hat[4], x_hat[3])
+            normal = np.array([-math.sin(course), math.cos(course)])
+            target = target + cfg.sin_amplitudes[n] * math.sin(2 * math.pi * now / cfg.sin_periods[n]) * normal
+        bearing = math.atan2(target[1] - usv_state[1], target[0] - usv_state[0])
+        turn = float(np.clip(wrap(bearing - usv_state[3]) / cfg.cost.step_period, -cfg.max_turn_rate, cfg.max_turn_rate))
+        return np.array([v_bar, turn])
