@@ -1,0 +1,84 @@
+"""Planner step time at the defaults, and LDIW-PSO against pyswarms' GlobalBestPSO.
+
+Defaults: horizon M = 5 (6 steps), window N = 8, T0 = 3 s, 40 particles x 30 iterations
+(1240 cost evaluations, all particles of an iteration evaluated in one vectorised call).
+Prints the median planner step over --steps closed-loop steps (issue target <= 20 ms), and,
+for the same cost and the same evaluation budget, the time and best-cost ratios of
+pyswarms.single.GlobalBestPSO (w = 0.65, c1 = c2 = 1.5, the same bounds) over ours (issue
+target: ours at least 5x faster and at least as good). Run with the workspace sourced.
+"""
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from foa_planner.cost import CostConfig, evaluate
+from foa_planner.planner import Planner, PlannerConfig
+from foa_planner.pso import PsoConfig, minimise
+
+T0 = 3.0
+
+
+def scenario(k):
+    """A planning problem at step k of a simple closed loop (AUV straight at 2 m/s)."""
+    x_hat = np.array([2.0 * T0 * k, 0.0, -100.0, 2.0, 0.0, 0.0])
+    psi = 0.3 * math.sin(0.2 * k)
+    usv = np.array([2.0 * T0 * k - 40.0, 30.0 + 10 * math.sin(0.1 * k), 0.0, psi])
+    past_p = np.array([usv[:3] - (7 - i) * T0 * 2.2 * np.array([math.cos(psi), math.sin(psi), 0.0]) for i in range(7)])
+    past_p[:, 1] += 5 * np.sin(np.arange(7))
+    past_v = np.tile([2.2 * math.cos(psi), 2.2 * math.sin(psi), 0.0], (7, 1))
+    return x_hat, usv, past_p, past_v
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=50)
+    args = parser.parse_args()
+    planner = Planner(PlannerConfig())
+    times = []
+    for k in range(args.steps):
+        start = time.perf_counter()
+        planner.step(*scenario(k), now=k * T0)
+        times.append(time.perf_counter() - start)
+    med = statistics.median(times)
+    cfg = PlannerConfig()
+    print(f"planner step (optimized, M={cfg.cost.horizon}, N={cfg.cost.window_size}, "
+          f"{cfg.pso.particles} particles x {cfg.pso.iterations} iterations): median {med * 1e3:.1f} ms "
+          f"over {args.steps} steps (target <= 20 ms: ratio {med / 0.020:.2f}; the paper reports ~200 ms)")
+
+    import pyswarms as ps
+
+    K = cfg.cost.horizon + 1
+    ours_t, theirs_t, ours_c, theirs_c = [], [], [], []
+    for k in range(10):
+        x_hat, usv, past_p, past_v = scenario(k)
+        v_bar = planner.reference_speed(x_hat)
+        lower = np.tile([0.9 * v_bar, -cfg.max_turn_rate], K)
+        upper = np.tile([v_bar, cfg.max_turn_rate], K)
+
+        def cost(flat):
+            return evaluate(flat.reshape(-1, K, 2), x_hat, usv, past_p, past_v, CostConfig()).total
+
+        start = time.perf_counter()
+        ours = minimise(cost, lower, upper, PsoConfig(), np.random.default_rng(k))
+        ours_t.append(time.perf_counter() - start)
+        ours_c.append(ours.best_cost)
+        np.random.seed(k)
+        optimizer = ps.single.GlobalBestPSO(n_particles=cfg.pso.particles, dimensions=2 * K,
+                                            options={"c1": 1.5, "c2": 1.5, "w": 0.65}, bounds=(lower, upper))
+        start = time.perf_counter()
+        best_cost, _ = optimizer.optimize(cost, iters=cfg.pso.iterations + 1, verbose=False)
+        theirs_t.append(time.perf_counter() - start)
+        theirs_c.append(best_cost)
+    t_ratio = statistics.median(theirs_t) / statistics.median(ours_t)
+    c_ratio = statistics.median(np.array(theirs_c) / np.array(ours_c))
+    print(f"same cost, same budget ({(cfg.pso.iterations + 1) * cfg.pso.particles} evaluations), 10 problems: "
+          f"pyswarms/ours time ratio {t_ratio:.2f} (target >= 5), best-cost ratio pyswarms/ours {c_ratio:.3f} "
+          f"(>= 1 means ours is at least as good)")
+
+
+if __name__ == "__main__":
+    main()
