@@ -7,7 +7,14 @@
   <maintainer email="maintainers@foa-nav.org">FOA navigation maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>foa_interfaces</exec_depend>
+  <exec_depend>foa_common</exec_depend>
   <exec_depend>foa_estimator</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-pymap3d</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -20,5 +20,5 @@ setup(
     maintainer_email="maintainers@foa-nav.org",
     description="USV trajectory planner: CRLB cost, LDIW-PSO and baseline trajectories.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["planner_node = foa_planner.node:main"]},
 )

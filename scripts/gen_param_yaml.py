@@ -16,6 +16,7 @@ NODES = [
     ("auv_sim.node", "auv_sim", "auv_sim/config/auv_sim.yaml", "auv_sim_node: AUV truth, pinger, depth sensor, modem"),
     ("usv_sim.node", "usv_sim", "usv_sim/config/usv_sim.yaml", "usv_sim_node: USV truth, GPS, hydrophone (truth channel)"),
     ("foa_estimator.node", "estimator", "foa_estimator/config/estimator.yaml", "estimator_node: the FOA tracker"),
+    ("foa_planner.node", "planner", "foa_planner/config/planner.yaml", "planner_node: the USV trajectory planner"),
 ]
 
 

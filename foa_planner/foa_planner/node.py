@@ -1,0 +1,206 @@
+"""planner_node: the USV trajectory planner as a ROS 2 node.
+
+Thin wrapper around planner.Planner: it keeps the USV's state from GPS (fix -> enu with
+pymap3d and the `datum`; course from the GPS velocity) and the USV states of the last N-1
+planning steps, plans once per step from the latest AUV estimate, and publishes the first input
+as geometry_msgs/Twist on /usv/cmd_vel, a PlannerStatus and the planned path. Until the estimate
+is tracking, and whenever it is missing, non-finite, lost or stale, it flies the safe pattern
+and says why in the status. It never publishes a non-finite command.
+
+In a lockstep simulation it plans at every tick once the estimator and usv_sim have finished the
+step; otherwise it plans on every estimate.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pymap3d
+from geometry_msgs.msg import Point, PoseStamped, Twist, TwistWithCovarianceStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from sensor_msgs.msg import NavSatFix, NavSatStatus
+
+from foa_common.lockstep import LockstepParticipant, time_to_ns
+from foa_common.node_main import run_node
+from foa_common.params import Param, ParameterError, declare_all
+from foa_common.qos import SENSOR_QOS, STATE_QOS
+from foa_interfaces.msg import AuvStateEstimate, PlannerStatus
+from foa_planner.cost import CostConfig
+from foa_planner.planner import MODES, Planner, PlannerConfig
+from foa_planner.pso import PsoConfig
+
+PARAMS = (
+    Param("mode", "optimized", "trajectory: optimized or a baseline", choices=MODES),
+    Param("seed", 0, "seed of the swarm's random draws", "", low=0, high=2 ** 31 - 1),
+    Param("horizon", 5, "planning horizon M (steps beyond the current one)", "", low=0, high=50),
+    Param("window_size", 8, "FOA window N of the CRLB", "", low=6, high=100),
+    Param("step_period", 3.0, "planning step = ping interval T0", "s", low=0.0, high=600.0, low_exclusive=True),
+    Param("weights", [1.0, 0.1, 1.0], "cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3)", length=3),
+    Param("particles", 40, "PSO swarm size", "", low=2, high=10000),
+    Param("iterations", 30, "PSO iterations", "", low=1, high=10000),
+    Param("max_turn_rate", 0.2, "turn rate bound |omega| (eq. 22)", "rad/s", low=0.0, high=5.0, low_exclusive=True),
+    Param("min_reference_speed", 1.0, "floor of v_bar = 1.15 |v_u_xy|", "m/s", low=0.0, high=20.0, low_exclusive=True),
+    Param("safe_speed", 1.5, "safe pattern speed", "m/s", low=0.0, high=20.0),
+    Param("safe_turn_rate", 0.05, "safe pattern turn rate (a slow circle)", "rad/s", low=-2.0, high=2.0),
+    Param("stale_timeout", 10.0, "an estimate older than this (vs. the newest GPS fix) is stale", "s", low=0.0, high=1e6, low_exclusive=True),
+    Param("carrier_frequency", 10000.0, "ping carrier f0 in the FIM", "Hz", low=0.0, high=1e6, low_exclusive=True),
+    Param("usv_velocity_std", 0.0, "GPS velocity noise in the FIM (0: acoustic noise only, as the paper)", "m/s", low=0.0, high=10.0),
+    Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
+    Param("lockstep", False, "take part in the simulation's lockstep handshake"),
+    Param("lockstep_upstream", ["estimator", "usv_sim"], "lockstep participants whose outputs this node reads"),
+    Param("estimate_topic", "/auv/estimate", "AUV estimate input"),
+    Param("gps_fix_topic", "/usv/gps/fix", "GPS fix input"),
+    Param("gps_vel_topic", "/usv/gps/vel", "GPS velocity input"),
+    Param("cmd_vel_topic", "/usv/cmd_vel", "command output"),
+    Param("status_topic", "/planner/status", "PlannerStatus output"),
+    Param("path_topic", "/planner/path", "planned USV path output"),
+)
+
+
+class PlannerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("planner", **kwargs)
+        self.params = p = declare_all(self, PARAMS)
+        config = PlannerConfig(
+            mode=p["mode"], seed=p["seed"], max_turn_rate=p["max_turn_rate"],
+            min_reference_speed=p["min_reference_speed"], safe_speed=p["safe_speed"],
+            safe_turn_rate=p["safe_turn_rate"],
+            cost=CostConfig(horizon=p["horizon"], window_size=p["window_size"], step_period=p["step_period"],
+                            weights=tuple(p["weights"]), carrier_frequency=p["carrier_frequency"],
+                            usv_velocity_std=p["usv_velocity_std"]),
+            pso=PsoConfig(particles=p["particles"], iterations=p["iterations"]))
+        try:
+            self.planner = Planner(config)
+        except ValueError as exc:
+            raise ParameterError(f"planner parameters refused: {exc}") from exc
+        self.lockstep = LockstepParticipant(
+            self, self.get_name(), self._on_step, step_period_ns=round(p["step_period"] * 1e9),
+            same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"])
+        self._cmd_pub = self.lockstep.publisher(Twist, p["cmd_vel_topic"], SENSOR_QOS)
+        self._status_pub = self.lockstep.publisher(PlannerStatus, p["status_topic"], STATE_QOS)
+        self._path_pub = self.lockstep.publisher(Path, p["path_topic"], STATE_QOS)
+        required = p["lockstep"]
+        self.lockstep.subscription(AuvStateEstimate, p["estimate_topic"], self._on_estimate, STATE_QOS, required=False)
+        self.lockstep.subscription(NavSatFix, p["gps_fix_topic"], self._on_fix, SENSOR_QOS, required=required)
+        self.lockstep.subscription(TwistWithCovarianceStamped, p["gps_vel_topic"], self._on_vel, SENSOR_QOS,
+                                   required=required)
+        self.estimate = None
+        self._fix = None            # (t, enu position)
+        self._course = 0.0
+        self._velocity = np.zeros(3)
+        self._past_p, self._past_v = [], []
+        self.last_command = None
+        self.last_status = None
+        self.counters = {"gps_rejected": 0, "estimate_nonfinite": 0}
+
+    # ---- inputs -------------------------------------------------------------------------
+    def _on_fix(self, msg: NavSatFix):
+        values = (msg.latitude, msg.longitude, msg.altitude)
+        if msg.status.status < NavSatStatus.STATUS_FIX or not all(math.isfinite(v) for v in values):
+            self.counters["gps_rejected"] += 1
+            return
+        lat0, lon0, alt0 = self.params["datum"]
+        self._fix = (time_to_ns(msg.header.stamp) * 1e-9, np.array(pymap3d.geodetic2enu(*values, lat0, lon0, alt0)))
+
+    def _on_vel(self, msg: TwistWithCovarianceStamped):
+        v = msg.twist.twist.linear
+        vel = np.array([v.x, v.y, v.z])
+        if not np.all(np.isfinite(vel)):
+            self.counters["gps_rejected"] += 1
+            return
+        self._velocity = vel
+        if math.hypot(v.x, v.y) > 0.1:      # the course of a drifting USV is noise: keep the last
+            self._course = math.atan2(v.y, v.x)
+
+    def _on_estimate(self, msg: AuvStateEstimate):
+        self.estimate = msg
+        if not self.lockstep.enabled:
+            self.plan()
+
+    def _on_step(self, tick):
+        self.plan()
+
+    # ---- planning -----------------------------------------------------------------------
+    def _why_unsafe(self):
+        if self._fix is None:
+            return "no GPS fix yet"
+        est = self.estimate
+        if est is None:
+            return "no estimate yet"
+        values = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+        if not all(math.isfinite(v) for v in values):
+            self.counters["estimate_nonfinite"] += 1
+            return "non-finite estimate"
+        if est.status != AuvStateEstimate.STATUS_TRACKING:
+            return f"estimate not tracking (status {est.status})"
+        age = self._fix[0] - time_to_ns(est.header.stamp) * 1e-9
+        if age > self.params["stale_timeout"]:
+            return f"estimate stale ({age:.1f} s old)"
+        return ""
+
+    def plan(self):
+        if self._fix is None:
+            return      # nothing to steer from yet; the USV holds its course on its own timeout
+        usv_state = np.array([*self._fix[1], self._course])
+        window = self.params["window_size"] - 1
+        if len(self._past_p) < window:
+            # Before N-1 steps exist, the past is the current motion run backwards.
+            T0 = self.params["step_period"]
+            past_p = np.array([self._fix[1] - (window - i) * T0 * self._velocity for i in range(window)])
+            past_v = np.tile(self._velocity, (window, 1))
+        else:
+            past_p, past_v = np.array(self._past_p[-window:]), np.array(self._past_v[-window:])
+        reason = self._why_unsafe()
+        if reason:
+            plan = self.planner.safe(usv_state, reason)
+        else:
+            est = self.estimate
+            x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+            plan = self.planner.step(x_hat, usv_state, past_p, past_v, self._fix[0])
+        self._past_p.append(self._fix[1].copy())
+        self._past_v.append(self._velocity.copy())
+        del self._past_p[:-window], self._past_v[:-window]
+        self._publish(plan)
+
+    def _publish(self, plan):
+        cmd = Twist()
+        speed, turn = plan.speed, plan.turn_rate
+        if not (math.isfinite(speed) and math.isfinite(turn)):
+            speed, turn = self.params["safe_speed"], self.params["safe_turn_rate"]
+        cmd.linear.x, cmd.angular.z = float(speed), float(turn)
+        self._cmd_pub.publish(cmd)
+        status = PlannerStatus()
+        t_ns = round(self._fix[0] * 1e9)
+        status.header.stamp.sec, status.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        status.header.frame_id = "enu"
+        status.mode = plan.mode
+        status.reason = plan.reason
+        status.cost_f1, status.cost_f2, status.cost_f3, status.cost_total = (
+            float(v) for v in (plan.f1, plan.f2, plan.f3, plan.total))
+        status.solve_time = float(plan.solve_time)
+        status.iterations, status.evaluations = int(plan.iterations), int(plan.evaluations)
+        status.planned_speed = [float(v) for v in plan.inputs[:, 0]]
+        status.planned_turn_rate = [float(v) for v in plan.inputs[:, 1]]
+        status.planned_path = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in plan.path]
+        self._status_pub.publish(status)
+        path = Path()
+        path.header = status.header
+        for p in status.planned_path:
+            pose = PoseStamped()
+            pose.header = status.header
+            pose.pose.position = p
+            pose.pose.orientation.w = 1.0
+            path.poses.append(pose)
+        self._path_pub.publish(path)
+        self.last_command, self.last_status = cmd, status
+
+
+def main(args=None):
+    return run_node(PlannerNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
