@@ -279,7 +279,8 @@ def fisher_information(x_u, dt, p_s, v_s, f0, c0, foa_variance, depth_dt=(), dep
     if np.any(foa_variance <= 0):
         raise MeasurementModelError("FOA variances must be positive")
     h = window_jacobian(x_u, dt, p_s, v_s, f0, c0)
-    info = np.einsum("...ki,...k,...kj->...ij", h, 1.0 / foa_variance, h)
+    # H' diag(1/sigma^2) H as a batched matmul (faster than a three-operand einsum).
+    info = np.swapaxes(h, -1, -2) @ (h / foa_variance[..., None])
     depth_dt = np.asarray(depth_dt, dtype=float)
     if depth_dt.size:
         if depth_variance is None:
