@@ -11,6 +11,9 @@
   <exec_depend>foa_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>python3-pymap3d</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -11,7 +11,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pymap3d
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import NavSatStatus
 
 from foa_common.lockstep import ns_to_time, time_to_ns
 
@@ -56,3 +58,16 @@ def state_from_odometry(msg: Odometry):
     c, s = math.cos(yaw), math.sin(yaw)
     velocity = np.array([c * t.x - s * t.y, s * t.x + c * t.y, t.z])
     return time_to_ns(msg.header.stamp), np.array([p.x, p.y, p.z]), velocity, yaw
+
+
+def enu_from_fix(msg, datum):
+    """(ENU position (3,), "") of a usable NavSatFix, else (None, reason): "gps_no_fix" for a
+    status below STATUS_FIX, "gps_fix_nonfinite" for a NaN/Inf latitude, longitude or altitude.
+    datum: [lat deg, lon deg, alt m] of the enu origin (pymap3d does the geodesy)."""
+    if msg.status.status < NavSatStatus.STATUS_FIX:
+        return None, "gps_no_fix"
+    values = (msg.latitude, msg.longitude, msg.altitude)
+    if not all(math.isfinite(v) for v in values):
+        return None, "gps_fix_nonfinite"
+    lat0, lon0, alt0 = datum
+    return np.array(pymap3d.geodetic2enu(*values, lat0, lon0, alt0)), ""

@@ -16,18 +16,17 @@ will not be (the same rule in both modes, so a replay gives what a live run give
 from __future__ import annotations
 
 import bisect
-import math
 import sys
 from collections import Counter
 
 import numpy as np
-import pymap3d
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from sensor_msgs.msg import NavSatFix, NavSatStatus
+from sensor_msgs.msg import NavSatFix
 
+from foa_common.conversions import enu_from_fix
 from foa_common.lockstep import LockstepParticipant, ns_to_time, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -122,13 +121,9 @@ class EstimatorNode(Node):
 
     def _on_fix(self, msg: NavSatFix):
         t = time_to_ns(msg.header.stamp) * 1e-9
-        if msg.status.status < NavSatStatus.STATUS_FIX:
-            return self._reject("gps_no_fix")
-        values = (msg.latitude, msg.longitude, msg.altitude)
-        if not all(math.isfinite(v) for v in values):
-            return self._reject("gps_fix_nonfinite")
-        lat0, lon0, alt0 = self.params["datum"]
-        position = np.array(pymap3d.geodetic2enu(*values, lat0, lon0, alt0))
+        position, reason = enu_from_fix(msg, self.params["datum"])
+        if position is None:
+            return self._reject(reason)
         cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
         if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(cov))
                 or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0)):

@@ -17,12 +17,12 @@ import math
 import sys
 
 import numpy as np
-import pymap3d
 from geometry_msgs.msg import Point, PoseStamped, Twist, TwistWithCovarianceStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from sensor_msgs.msg import NavSatFix, NavSatStatus
+from sensor_msgs.msg import NavSatFix
 
+from foa_common.conversions import enu_from_fix
 from foa_common.lockstep import LockstepParticipant, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -98,12 +98,11 @@ class PlannerNode(Node):
 
     # ---- inputs -------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix):
-        values = (msg.latitude, msg.longitude, msg.altitude)
-        if msg.status.status < NavSatStatus.STATUS_FIX or not all(math.isfinite(v) for v in values):
+        position, _ = enu_from_fix(msg, self.params["datum"])
+        if position is None:
             self.counters["gps_rejected"] += 1
             return
-        lat0, lon0, alt0 = self.params["datum"]
-        self._fix = (time_to_ns(msg.header.stamp) * 1e-9, np.array(pymap3d.geodetic2enu(*values, lat0, lon0, alt0)))
+        self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
 
     def _on_vel(self, msg: TwistWithCovarianceStamped):
         v = msg.twist.twist.linear
