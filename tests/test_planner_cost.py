@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from foa_estimator import measurement_model as mm
-from foa_planner.cost import CostConfig, evaluate, predict_usv, tracking_terms, wrap
+from foa_planner.cost import (CostConfig, TrajectoryCost, evaluate, evaluate_reference, predict_usv, tracking_terms,
+                              wrap)
 
 CFG = CostConfig(horizon=4, window_size=8, step_period=3.0)
 
@@ -85,7 +86,7 @@ def _loop_reference(inputs, x_hat, usv_state, past_p, past_v, cfg):
             info = mm.fisher_information(x_k, dt, wp, wv, cfg.carrier_frequency, cfg.sound_speed, var, [0.0],
                                          cfg.depth_std ** 2)
             f1 = float(np.sum(np.sqrt(mm.crlb(info).bound[:3])))
-            f1 = f1 if math.isfinite(f1) else cfg.unobservable_f1
+            f1 = min(f1, cfg.unobservable_f1) if math.isfinite(f1) else cfg.unobservable_f1
             d1, d2, th = tracking_terms(plan_p[k][:2], plan_psi[k], x_k[:2], x_k[3:5])
             a1, a2, a3 = cfg.weights
             total += a1 * f1 + a2 * (d1 + d2) + a3 * th
@@ -101,9 +102,32 @@ def test_vectorised_cost_equals_per_particle_loop():
     past = np.stack([np.arange(-7, 0) * 5.0 + 30.0, np.arange(-7, 0) * 2.0 - 20.0, np.zeros(7)], axis=-1)
     p, v = _past(past)
     usv_state = [30.0, -20.0, 0.0, 0.4]
-    fast = evaluate(inputs, X_HAT, usv_state, p, v, cfg).total
+    vectorised = evaluate_reference(inputs, X_HAT, usv_state, p, v, cfg).total
     slow = _loop_reference(inputs, X_HAT, usv_state, p, v, cfg)
-    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(vectorised, slow, rtol=1e-12, atol=0)
+    # The planner's structured cost (rows evaluated once, windows as band sums, Cholesky CRLB)
+    # is the same function: equal per particle to 1e-12, equal to the direct one to rounding
+    # amplified by the FIM's conditioning (these windows are nearly unobservable: F1 ~ 1e3 m).
+    problem = TrajectoryCost(X_HAT, usv_state, p, v, cfg)
+    fast = problem(inputs).total
+    one_by_one = np.array([problem(u[None]).total[0] for u in inputs])
+    np.testing.assert_allclose(fast, one_by_one, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(fast, slow, rtol=1e-5, atol=0)
+
+
+def test_structured_cost_equals_direct_cost_per_step_and_term():
+    rng = np.random.default_rng(4)
+    for horizon, window in [(5, 8), (6, 4), (2, 3)]:    # also K > N: windows without past rows
+        cfg = CostConfig(horizon=horizon, window_size=window, step_period=2.0)
+        K = horizon + 1
+        inputs = np.stack([rng.uniform(1.5, 2.5, (9, K)), rng.uniform(-0.3, 0.3, (9, K))], axis=-1)
+        past = np.stack([np.arange(-(window - 1), 0) * 4.0 + 25.0, np.sin(np.arange(window - 1)) * 15 - 40,
+                         np.zeros(window - 1)], axis=-1)
+        p, v = _past(past)
+        direct = evaluate_reference(inputs, X_HAT, [25.0, -40.0, 0.0, 0.9], p, v, cfg)
+        fast = evaluate(inputs, X_HAT, [25.0, -40.0, 0.0, 0.9], p, v, cfg)
+        np.testing.assert_allclose(fast.per_step, direct.per_step, rtol=1e-7, atol=0)
+        np.testing.assert_allclose(fast.total, direct.total, rtol=1e-7, atol=0)
 
 
 def test_unobservable_window_scores_the_penalty_not_infinity():

@@ -352,3 +352,57 @@ def crlb(info, max_condition=DEFAULT_MAX_CONDITION) -> CrlbResult:
     else:
         reason = np.where(observable, "", "rank-deficient or ill-conditioned")
     return CrlbResult(bound, observable, rank, condition, reason)
+
+
+def _cholesky_masked(a):
+    """Lower Cholesky factors of a batch of symmetric matrices, vectorised over the batch
+    (numpy's raises for the whole batch if one matrix is not positive definite).
+    Returns (L, ok); L is garbage where ok is False."""
+    n = a.shape[-1]
+    lower = np.zeros_like(a)
+    ok = np.ones(a.shape[:-2], dtype=bool)
+    for j in range(n):
+        pivot = a[..., j, j] - np.einsum("...k,...k->...", lower[..., j, :j], lower[..., j, :j])
+        ok &= pivot > 0
+        root = np.sqrt(np.where(pivot > 0, pivot, 1.0))
+        lower[..., j, j] = root
+        if j + 1 < n:
+            below = a[..., j + 1:, j] - np.einsum("...ik,...k->...i", lower[..., j + 1:, :j], lower[..., j, :j])
+            lower[..., j + 1:, j] = below / root[..., None]
+    return lower, ok
+
+
+def crlb_cholesky(info, max_condition=DEFAULT_MAX_CONDITION):
+    """diag(J^-1) for a batch of FIMs through a Cholesky factor, +inf where unobservable.
+
+    The planner's fast path (its cost inverts hundreds of windows per PSO iteration; this is
+    about 6x faster than `crlb`). Same equilibration as `crlb`; J counts as unobservable when
+    the equilibrated J is not positive definite or when tr(J) tr(J^-1), an upper bound on its
+    2-norm condition number (at most 36x the true value for 6x6), exceeds max_condition; so it
+    is at most 36x stricter than `crlb` near the threshold and equal elsewhere.
+    Returns (bound (..., 6), observable (...)).
+    """
+    info = np.asarray(info, dtype=float)
+    if info.shape[-2:] != (STATE_DIM, STATE_DIM):
+        raise MeasurementModelError(f"FIM must be (..., 6, 6), got {info.shape}")
+    _check_finite(fisher_information=info)
+    info = 0.5 * (info + np.swapaxes(info, -1, -2))
+    diag = np.diagonal(info, axis1=-2, axis2=-1)
+    positive = np.all(diag > 0, axis=-1)
+    scale = 1.0 / np.sqrt(np.where(diag > 0, diag, 1.0))
+    equilibrated = info * scale[..., :, None] * scale[..., None, :]
+    try:
+        lower, ok = np.linalg.cholesky(equilibrated), np.ones(info.shape[:-2], dtype=bool)
+    except np.linalg.LinAlgError:
+        lower, ok = _cholesky_masked(equilibrated)
+    # X = L^-1 by forward substitution; diag(A^-1)_i = sum_k X_ki^2 since A^-1 = X' X.
+    inv_lower = np.zeros_like(lower)
+    eye = np.eye(STATE_DIM)
+    for i in range(STATE_DIM):
+        rhs = eye[i] - np.einsum("...k,...kj->...j", lower[..., i, :i], inv_lower[..., :i, :])
+        inv_lower[..., i, :] = rhs / lower[..., i, i][..., None]
+    inv_diag = np.einsum("...ki,...ki->...i", inv_lower, inv_lower)
+    trace_bound = np.sum(np.diagonal(equilibrated, axis1=-2, axis2=-1), axis=-1) * np.sum(inv_diag, axis=-1)
+    observable = positive & ok & np.isfinite(trace_bound) & (trace_bound <= max_condition)
+    bound = np.where(observable[..., None], inv_diag * scale * scale, np.inf)
+    return bound, observable

@@ -10,7 +10,8 @@ Pure numpy, no rclpy. For candidate USV inputs U (P particles x (M+1) steps x [v
   estimator's Fisher information, measurement_model.fisher_information), F2(k) = d1 + d2
   (eq. 18), F3(k) = |theta_v| (eq. 19, wrapped), F = sum_k a1 F1 + a2 F2 + a3 F3 (eqs. 20-21).
 A window whose FIM is singular or ill-conditioned (a straight USV track, say) scores
-F1 = `unobservable_f1`, a large finite penalty: the window ending now is the same for every
+F1 = `unobservable_f1`, a large finite penalty and also the cap on any window's F1 (a barely
+observable window cannot cost more than an unobservable one): the window ending now is the same for every
 candidate, so an infinite value there would leave no plan to choose; later windows differ, and
 the penalty steers the swarm towards observable ones. A model error (coincident vehicles)
 gives an infinite cost: that particle cannot win.
@@ -82,43 +83,133 @@ def tracking_terms(usv_xy, usv_course, auv_xy, auv_velocity_xy):
     return d1, d2, theta
 
 
+def _row_information(terms, tau, variance):
+    """Each FOA row's Fisher information h' h / sigma^2 with h taken w.r.t. the AUV state now
+    (h Phi(tau): tau [s] is the row's time relative to now), flattened to (..., 36)."""
+    h = terms.jacobian.copy()
+    h[..., 3:] += np.asarray(tau, dtype=float)[..., None] * h[..., :3]
+    return ((h[..., :, None] * (h / variance[..., None])[..., None, :])).reshape(h.shape[:-1] + (36,))
+
+
+class TrajectoryCost:
+    """The cost of one planning problem (estimate, USV state and measured past fixed), for
+    any number of candidate input sequences: `cost(inputs)` -> CostTerms.
+
+    Each window's FIM is a sum of per-row informations, so every FOA row (the N-1 measured
+    past ones, shared by all particles and all PSO iterations, and the M+1 planned ones per
+    particle) is evaluated once, w.r.t. the AUV state now; window k sums its N rows (one
+    matmul with a 0/1 band matrix) and is moved to its own end time by
+    J_k = Phi(-k T0)' S_k Phi(-k T0). That is the FIM `evaluate_reference` builds window by
+    window (tested equal), about N times cheaper; the CRLB uses mm.crlb_cholesky.
+    x_hat: (6,) AUV estimate now; usv_state: [x, y, z, psi] now; past_positions/velocities:
+    (>= N-1, 3) measured USV states of the steps before now, oldest first.
+    """
+
+    def __init__(self, x_hat, usv_state, past_positions, past_velocities, config: CostConfig):
+        cfg = self.config = config
+        N, T0 = cfg.window_size, cfg.step_period
+        self.x_hat = np.asarray(x_hat, dtype=float)
+        self.usv_state = np.asarray(usv_state, dtype=float)
+        past_p = np.asarray(past_positions, dtype=float)[len(past_positions) - (N - 1):]
+        past_v = np.asarray(past_velocities, dtype=float)[len(past_velocities) - (N - 1):]
+        K = cfg.horizon + 1
+        self.tau = np.arange(-(N - 1), K) * T0                                       # row times vs now [s]
+        auv = mm.window_states(self.x_hat, self.tau)                                 # (N-1+K, 6)
+        self.x_k = auv[N - 1:]                                                       # AUV at steps 0..M
+        self.extra_variance = (cfg.carrier_frequency / cfg.sound_speed) ** 2 * cfg.usv_velocity_std ** 2
+        self.error = None
+        try:
+            past = mm.foa_terms(auv[:N - 1, :3], auv[:N - 1, 3:], past_p, past_v, cfg.carrier_frequency,
+                                cfg.sound_speed)
+            self.past_rows = _row_information(past, self.tau[:N - 1], self._variance(past.distance))
+        except mm.MeasurementModelError as exc:
+            self.error = exc    # an undefined past geometry: every candidate's F1 is infinite
+        rows = np.arange(N - 1 + K)[None, :]
+        steps = np.arange(K)[:, None]
+        self.band = ((steps <= rows) & (rows <= steps + N - 1)).astype(float)        # (K, N-1+K)
+        self.to_end = mm.transition(-np.arange(K) * T0)                              # (K, 6, 6)
+        self.to_end_t = np.ascontiguousarray(np.swapaxes(self.to_end, -1, -2))
+
+    def _variance(self, distance):
+        return (mm.foa_noise_variance(np.maximum(distance, mm.MIN_DISTANCE * 10), self.config.carrier_frequency)
+                + self.extra_variance)
+
+    def __call__(self, inputs) -> CostTerms:
+        cfg = self.config
+        inputs = np.asarray(inputs, dtype=float)
+        P, K = inputs.shape[0], inputs.shape[1]      # K = M + 1
+        if K != cfg.horizon + 1:
+            raise ValueError(f"inputs must have {cfg.horizon + 1} steps, got {K}")
+        N = cfg.window_size
+        states = predict_usv(self.usv_state, inputs, cfg.step_period)[:, :K]            # (P, K, 4)
+        speed = inputs[..., 0]
+        v_plan = np.stack([speed * np.cos(states[..., 3]), speed * np.sin(states[..., 3]), np.zeros((P, K))],
+                          axis=-1)                                                   # (P, K, 3)
+        x_k = self.x_k
+        f1 = np.full((P, K), np.inf)
+        if self.error is None:
+            try:
+                plan = mm.foa_terms(x_k[None, :, :3], x_k[None, :, 3:], states[..., :3], v_plan,
+                                    cfg.carrier_frequency, cfg.sound_speed)
+                rows = np.concatenate([np.broadcast_to(self.past_rows, (P, N - 1, 36)),
+                                       _row_information(plan, self.tau[N - 1:], self._variance(plan.distance))],
+                                      axis=1)
+                summed = (self.band @ rows).reshape(P, K, 6, 6)                      # w.r.t. the state now
+                info = self.to_end_t @ summed @ self.to_end
+                info[..., 2, 2] += 1.0 / cfg.depth_std ** 2                          # depth report at the window's end
+                bound, _ = mm.crlb_cholesky(info)
+                f1 = np.sum(np.sqrt(bound[..., :3]), axis=-1)
+                f1 = np.minimum(np.where(np.isfinite(f1), f1, cfg.unobservable_f1), cfg.unobservable_f1)
+            except mm.MeasurementModelError:
+                pass    # an undefined geometry (e.g. coincident vehicles) leaves F1 infinite
+        d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])
+        return _combine(f1, d1 + d2, theta, cfg.weights)
+
+
+def _combine(f1, f2, theta, weights):
+    per_step = np.stack([f1, f2, theta], axis=-1)
+    a1, a2, a3 = weights
+    total = np.sum(a1 * f1 + a2 * f2 + a3 * theta, axis=-1)
+    total = np.where(np.isfinite(total), total, np.inf)
+    return CostTerms(np.sum(f1, axis=-1), np.sum(f2, axis=-1), np.sum(theta, axis=-1), total, per_step)
+
+
 def evaluate(inputs, x_hat, usv_state, past_positions, past_velocities, config: CostConfig) -> CostTerms:
-    """Cost of every particle. inputs: (P, M+1, 2); x_hat: (6,) AUV estimate now;
-    usv_state: [x, y, z, psi] now; past_positions/velocities: (N-1, 3) measured USV states of
-    the N-1 steps before now, oldest first."""
+    """Cost of every particle (P, M+1, 2) for one problem: TrajectoryCost(...)(inputs)."""
+    return TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, config)(inputs)
+
+
+def evaluate_reference(inputs, x_hat, usv_state, past_positions, past_velocities, config: CostConfig) -> CostTerms:
+    """The same cost built the direct way: every window (P x (M+1) of them) gets its N rows
+    from scratch through mm.fisher_information and its bound from mm.crlb. Readable and
+    N times slower; kept as the definition `TrajectoryCost` is tested against."""
     cfg = config
     inputs = np.asarray(inputs, dtype=float)
-    P, K = inputs.shape[0], inputs.shape[1]          # K = M + 1
+    P, K = inputs.shape[0], inputs.shape[1]
     N, T0 = cfg.window_size, cfg.step_period
-    states = predict_usv(np.asarray(usv_state, dtype=float), inputs, T0)[:, :K]      # (P, K, 4)
+    states = predict_usv(np.asarray(usv_state, dtype=float), inputs, T0)[:, :K]
     v_plan = np.stack([inputs[..., 0] * np.cos(states[..., 3]), inputs[..., 0] * np.sin(states[..., 3]),
-                       np.zeros((P, K))], axis=-1)                                   # (P, K, 3)
+                       np.zeros((P, K))], axis=-1)
     past_p = np.broadcast_to(np.asarray(past_positions, dtype=float)[-(N - 1):], (P, N - 1, 3))
     past_v = np.broadcast_to(np.asarray(past_velocities, dtype=float)[-(N - 1):], (P, N - 1, 3))
-    all_p = np.concatenate([past_p, states[..., :3]], axis=1)                        # (P, N-1+K, 3)
+    all_p = np.concatenate([past_p, states[..., :3]], axis=1)
     all_v = np.concatenate([past_v, v_plan], axis=1)
-    idx = np.arange(K)[:, None] + np.arange(N)[None, :]                             # (K, N)
+    idx = np.arange(K)[:, None] + np.arange(N)[None, :]
     win_p, win_v = all_p[:, idx], all_v[:, idx]                                      # (P, K, N, 3)
-    dt = ((np.arange(N) - (N - 1)) * T0)[None, :].repeat(K, axis=0)                  # (K, N)
-    x_k = np.stack([mm.transition(k * T0) @ x_hat for k in range(K)])               # (K, 6)
+    dt = np.broadcast_to(((np.arange(N) - (N - 1)) * T0)[None, None, :], (P, K, N))
+    x_k = np.stack([mm.transition(k * T0) @ np.asarray(x_hat, dtype=float) for k in range(K)])
     x_b = np.broadcast_to(x_k, (P, K, 6))
-    window_auv = mm.window_states(x_b, np.broadcast_to(dt, (P, K, N)))
+    window_auv = mm.window_states(x_b, dt)
     distance = np.linalg.norm(win_p - window_auv[..., :3], axis=-1)
     variance = mm.foa_noise_variance(np.maximum(distance, mm.MIN_DISTANCE * 10), cfg.carrier_frequency)
     variance = variance + (cfg.carrier_frequency / cfg.sound_speed) ** 2 * cfg.usv_velocity_std ** 2
     f1 = np.full((P, K), np.inf)
     try:
-        info = mm.fisher_information(x_b, np.broadcast_to(dt, (P, K, N)), win_p, win_v, cfg.carrier_frequency,
-                                     cfg.sound_speed, variance, np.zeros((P, K, 1)), cfg.depth_std ** 2)
-        bound = mm.crlb(info).bound
-        f1 = np.sum(np.sqrt(bound[..., :3]), axis=-1)
-        f1 = np.where(np.isfinite(f1), f1, cfg.unobservable_f1)
+        info = mm.fisher_information(x_b, dt, win_p, win_v, cfg.carrier_frequency, cfg.sound_speed, variance,
+                                     np.zeros((P, K, 1)), cfg.depth_std ** 2)
+        f1 = np.sum(np.sqrt(mm.crlb(info).bound[..., :3]), axis=-1)
+        f1 = np.minimum(np.where(np.isfinite(f1), f1, cfg.unobservable_f1), cfg.unobservable_f1)
     except mm.MeasurementModelError:
-        pass    # an undefined geometry (e.g. coincident vehicles) leaves F1 infinite
+        pass
     d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])
-    f2 = d1 + d2
-    per_step = np.stack([f1, f2, theta], axis=-1)
-    a1, a2, a3 = cfg.weights
-    total = np.sum(a1 * f1 + a2 * f2 + a3 * theta, axis=-1)
-    total = np.where(np.isfinite(total), total, np.inf)
-    return CostTerms(np.sum(f1, axis=-1), np.sum(f2, axis=-1), np.sum(theta, axis=-1), total, per_step)
+    return _combine(f1, d1 + d2, theta, cfg.weights)

@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from foa_planner.cost import CostConfig, evaluate, predict_usv, wrap
+from foa_planner.cost import CostConfig, TrajectoryCost, predict_usv, wrap
 from foa_planner.pso import PsoConfig, minimise
 
 MODES = ("optimized", "straight", "linear_follow", "sin_follow_1", "sin_follow_2", "sin_follow_3")
@@ -105,9 +105,10 @@ class Planner:
                 shifted = np.concatenate([self._previous[1:], self._previous[-1:]])
                 initial = shifted.ravel()[None, :]
 
+            problem = TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, cfg.cost)
+
             def cost(flat):
-                return evaluate(flat.reshape(-1, K, 2), x_hat, usv_state, past_positions, past_velocities,
-                                cfg.cost).total
+                return problem(flat.reshape(-1, K, 2)).total
 
             result = minimise(cost, lower, upper, cfg.pso, self._rng, initial=initial)
             inputs = result.best.reshape(K, 2)
@@ -118,7 +119,7 @@ class Planner:
             inputs = np.tile(self._baseline_input(x_hat, usv_state, v_bar, now), (K, 1))
             iterations = evaluations = 0
         solve_time = time.perf_counter() - started
-        terms = evaluate(inputs[None], x_hat, usv_state, past_positions, past_velocities, cfg.cost)
+        terms = TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, cfg.cost)(inputs[None])
         self._previous = inputs if cfg.mode == "optimized" else None
         path = predict_usv(usv_state, inputs, cfg.cost.step_period)[:, :3]
         speed = float(np.clip(inputs[0, 0], 0.0, None))

@@ -16,8 +16,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PsoConfig:
-    particles: int = 40
-    iterations: int = 30
+    particles: int = 30
+    iterations: int = 20
     inertia_start: float = 0.9
     inertia_end: float = 0.4
     cognitive: float = 1.5
