@@ -46,7 +46,8 @@ PARAMS = (
 
 
 class AuvSimNode(Node):
-    def __init__(self, **kwargs):
+    def __init__(self, bus=None, **kwargs):
+        """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
         super().__init__("auv_sim", **kwargs)
         self.params = p = declare_all(self, PARAMS)
         cases = load_cases(p["cases_file"] or None)
@@ -68,7 +69,7 @@ class AuvSimNode(Node):
                                       p["modem_mean_burst_length"], stream(seed, "auv.modem"))
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=round(p["ping_interval"] * 1e9),
-            start_time_ns=round(p["start_time"] * 1e9), enabled=p["lockstep"])
+            start_time_ns=round(p["start_time"] * 1e9), enabled=p["lockstep"], bus=bus)
         self._truth_pub = self.lockstep.publisher(Odometry, p["ground_truth_topic"], SENSOR_QOS)
         self._depth_pub = self.lockstep.publisher(DepthReport, p["depth_topic"], SENSOR_QOS)
         self.depth_sent = 0

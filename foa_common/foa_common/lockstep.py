@@ -12,6 +12,12 @@ several. To make a run a function of (config, seed) alone, every participant
 
 The clock (clock_node) publishes tick k+1 only when every participant has acknowledged tick k.
 With `enabled=False` the helper passes ticks straight through (live use, replay at a rate).
+
+`DirectBus` is the fast path (sweeps): the same nodes, their lockstep publishers and
+subscriptions wired to each other by direct calls instead of DDS, the acks handed over
+synchronously, and the ticks pushed by a loop in dependency order: no executor, no clock node,
+no serialisation. The handshake logic is unchanged, so a node does exactly what it does in the
+ROS graph, and a participant whose inputs are not complete when ticked is an error.
 """
 
 from __future__ import annotations
@@ -65,6 +71,44 @@ class CountingPublisher:
         return self._publisher.get_subscription_count()
 
 
+class _DirectPublisher:
+    def __init__(self, bus: "DirectBus", topic: str):
+        self._bus = bus
+        self.topic_name = topic
+
+    def publish(self, msg) -> None:
+        for callback in self._bus.subscribers.get(self.topic_name, ()):
+            callback(msg)
+
+    def get_subscription_count(self) -> int:
+        return len(self._bus.subscribers.get(self.topic_name, ()))
+
+
+class DirectBus:
+    """Topics as lists of callbacks; participants ticked in the order they were created
+    (create them upstream first: sims, estimator, planner, recorder)."""
+
+    def __init__(self):
+        self.subscribers: Dict[str, list] = collections.defaultdict(list)
+        self.participants: List["LockstepParticipant"] = []
+
+    def publisher(self, topic: str) -> _DirectPublisher:
+        return _DirectPublisher(self, topic)
+
+    def acknowledge(self, sender: str, step: int, counts: Dict[str, int]) -> None:
+        for participant in self.participants:
+            if participant.name != sender:
+                participant._record_ack(sender, step, dict(counts))
+
+    def tick(self, step: int, time_ns: int) -> None:
+        for participant in self.participants:
+            before = participant.steps_done
+            participant.push_tick(Tick(step, time_ns))
+            if participant.steps_done != before + 1:
+                raise RuntimeError(f"direct bus: participant {participant.name!r} could not do step {step} "
+                                   "(its inputs were incomplete: create participants upstream first)")
+
+
 class LockstepParticipant:
     """Runs `on_step(tick)` once per clock tick, in lockstep with the other participants.
 
@@ -77,8 +121,10 @@ class LockstepParticipant:
 
     def __init__(self, node, name: str, on_step: Callable[[Tick], None], *, step_period_ns: int,
                  start_time_ns: int = 0, same_step_upstream: Iterable[str] = (),
-                 previous_step_upstream: Iterable[str] = (), enabled: bool = True):
+                 previous_step_upstream: Iterable[str] = (), enabled: bool = True,
+                 bus: Optional[DirectBus] = None):
         self._node = node
+        self._bus = bus
         self.name = name
         self._on_step = on_step
         self._period = int(step_period_ns)
@@ -96,24 +142,31 @@ class LockstepParticipant:
         self._last_time_ns: Optional[int] = None
         self._ticks_seen = 0
         self._seen_tick = False
+        self.steps_done = 0
+        if bus is not None:
+            bus.participants.append(self)
+            return
         self._ack_pub = node.create_publisher(SimStepAck, ACK_TOPIC, HANDSHAKE_QOS)
         node.create_subscription(SimStepAck, ACK_TOPIC, self._on_ack, HANDSHAKE_QOS)
         self._clock_sub = node.create_subscription(ClockMsg, CLOCK_TOPIC, self._on_clock, CLOCK_QOS)
         self._ready_timer = node.create_timer(READY_REPEAT_S, self._announce_ready,
                                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.steps_done = 0
 
     # ---- wiring ---------------------------------------------------------------------------
     def publisher(self, msg_type, topic: str, qos) -> CountingPublisher:
-        pub = CountingPublisher(self._node.create_publisher(msg_type, topic, qos))
+        if self._bus is not None:
+            pub = CountingPublisher(self._bus.publisher(self._node.resolve_topic_name(topic)))
+        else:
+            pub = CountingPublisher(self._node.create_publisher(msg_type, topic, qos))
         self._outputs.append(pub)
         return pub
 
-    def subscription(self, msg_type, topic: str, callback, qos, required: bool = True):
+    def subscription(self, msg_type, topic: str, callback, qos, required: bool = True, raw: bool = False):
         """Subscribe to an input whose messages are counted against the upstream acks.
 
         required: this participant is not ready until the topic has a matched publisher
-        (set it for inputs that a lockstep upstream publishes).
+        (set it for inputs that a lockstep upstream publishes). raw: the callback gets the
+        serialized CDR bytes (DDS only; on a DirectBus it always gets the message object).
         """
         resolved = self._node.resolve_topic_name(topic)
         self._inputs[resolved] = 0
@@ -123,7 +176,10 @@ class LockstepParticipant:
             callback(msg)
             self._advance()
 
-        sub = self._node.create_subscription(msg_type, topic, counted, qos)
+        if self._bus is not None:
+            self._bus.subscribers[resolved].append(counted)
+            return None
+        sub = self._node.create_subscription(msg_type, topic, counted, qos, raw=raw)
         if required:
             self._input_subs.append((resolved, sub))
         return sub
@@ -150,6 +206,9 @@ class LockstepParticipant:
         self._publish_ack(SimStepAck.STEP_READY, 0)
 
     def _publish_ack(self, step: int, time_ns: int):
+        if self._bus is not None:
+            self._bus.acknowledge(self.name, step, {pub.topic: pub.count for pub in self._outputs})
+            return
         ack = SimStepAck()
         ns_to_time(time_ns, ack.header.stamp)
         ack.participant = self.name
@@ -169,11 +228,20 @@ class LockstepParticipant:
 
     def _on_ack(self, ack: SimStepAck):
         if ack.step >= 0 and ack.participant != self.name:
-            self._acks[ack.participant][ack.step] = dict(zip(ack.topics, ack.published_counts))
-            # Only the last few steps are ever looked up.
-            for old in [s for s in self._acks[ack.participant] if s < ack.step - 4]:
-                del self._acks[ack.participant][old]
-            self._advance()
+            self._record_ack(ack.participant, ack.step, dict(zip(ack.topics, ack.published_counts)))
+
+    def _record_ack(self, participant: str, step: int, counts: Dict[str, int]):
+        self._acks[participant][step] = counts
+        # Only the last few steps are ever looked up.
+        for old in [s for s in self._acks[participant] if s < step - 4]:
+            del self._acks[participant][old]
+        self._advance()
+
+    def push_tick(self, tick: Tick):
+        """Queue a tick as if it came on /clock (the direct bus's driver calls this)."""
+        self._seen_tick = True
+        self._pending.append(tick)
+        self._advance()
 
     def _on_clock(self, msg: ClockMsg):
         self._seen_tick = True

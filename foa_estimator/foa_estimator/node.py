@@ -87,7 +87,8 @@ def config_from_params(p) -> EstimatorConfig:
 
 
 class EstimatorNode(Node):
-    def __init__(self, **kwargs):
+    def __init__(self, bus=None, **kwargs):
+        """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
         super().__init__("estimator", **kwargs)
         self.params = p = declare_all(self, PARAMS)
         self.tracker = FoaTracker(config_from_params(p))
@@ -97,7 +98,7 @@ class EstimatorNode(Node):
         self._pending: list = []     # FoaMeasurement awaiting GPS
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=round(p["step_period"] * 1e9),
-            same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"])
+            same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"], bus=bus)
         self._estimate_pub = self.lockstep.publisher(AuvStateEstimate, p["estimate_topic"], STATE_QOS)
         self._odom_pub = self.lockstep.publisher(Odometry, p["odometry_topic"], STATE_QOS)
         self._path_pub = self.lockstep.publisher(Path, p["path_topic"], STATE_QOS)

@@ -61,7 +61,8 @@ PARAMS = (
 
 
 class PlannerNode(Node):
-    def __init__(self, **kwargs):
+    def __init__(self, bus=None, **kwargs):
+        """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
         super().__init__("planner", **kwargs)
         self.params = p = declare_all(self, PARAMS)
         config = PlannerConfig(
@@ -78,7 +79,7 @@ class PlannerNode(Node):
             raise ParameterError(f"planner parameters refused: {exc}") from exc
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=round(p["step_period"] * 1e9),
-            same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"])
+            same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"], bus=bus)
         self._cmd_pub = self.lockstep.publisher(Twist, p["cmd_vel_topic"], SENSOR_QOS)
         self._status_pub = self.lockstep.publisher(PlannerStatus, p["status_topic"], STATE_QOS)
         self._path_pub = self.lockstep.publisher(Path, p["path_topic"], STATE_QOS)

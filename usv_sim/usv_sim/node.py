@@ -76,7 +76,8 @@ PARAMS = (
 
 
 class UsvSimNode(Node):
-    def __init__(self, **kwargs):
+    def __init__(self, bus=None, **kwargs):
+        """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
         super().__init__("usv_sim", **kwargs)
         self.params = p = declare_all(self, PARAMS)
         if p["min_speed"] > p["max_speed"]:
@@ -103,7 +104,7 @@ class UsvSimNode(Node):
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=self._period_ns,
             start_time_ns=round(p["start_time"] * 1e9), same_step_upstream=upstream_same,
-            previous_step_upstream=upstream_prev, enabled=p["lockstep"])
+            previous_step_upstream=upstream_prev, enabled=p["lockstep"], bus=bus)
         self._fix_pub = self.lockstep.publisher(NavSatFix, p["gps_fix_topic"], SENSOR_QOS)
         self._vel_pub = self.lockstep.publisher(TwistWithCovarianceStamped, p["gps_vel_topic"], SENSOR_QOS)
         self._truth_pub = self.lockstep.publisher(Odometry, p["ground_truth_topic"], SENSOR_QOS)

@@ -1,0 +1,241 @@
+"""The closed loop as a ROS graph (in one process, or every node its own OS process) and as
+the fast path (the same nodes on a DirectBus: no DDS, no executor), with the recorder.
+
+All three run the same node classes with the same parameters (runconfig.node_parameters), so
+for one (config, seed) they record the same messages (tests/test_run_paths.py); only
+PlannerStatus.solve_time, a wall-clock measurement, differs between runs.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+
+from foa_bringup import runconfig
+from foa_bringup.recorder import RECORDER, RecorderNode
+
+EXECUTABLES = {"sim_clock": "sim_clock_node", "auv_sim": "auv_sim_node", "usv_sim": "usv_sim_node",
+               "estimator": "estimator_node", "planner": "planner_node"}
+
+
+class RunError(RuntimeError):
+    pass
+
+
+@dataclass
+class RunOutcome:
+    messages: list                    # (topic, log_time_ns, rosbags object), in recording order
+    steps_done: int
+    wall_time: float
+    sim_time: float
+    interrupted: bool = False
+    lost: dict = field(default_factory=dict)
+    received: dict = field(default_factory=dict)
+    counters: dict = field(default_factory=dict)
+
+
+def _node_classes():
+    from auv_sim.node import AuvSimNode
+    from foa_estimator.node import EstimatorNode
+    from foa_planner.node import PlannerNode
+    from usv_sim.node import UsvSimNode
+
+    return {"auv_sim": AuvSimNode, "usv_sim": UsvSimNode, "estimator": EstimatorNode, "planner": PlannerNode}
+
+
+def recorded_topics(params: dict) -> dict:
+    """{topic: message class}: every lockstep output of the four nodes (the contract's topics,
+    plus the estimate's Odometry and Path and the planned Path)."""
+    from geometry_msgs.msg import Twist, TwistWithCovarianceStamped
+    from nav_msgs.msg import Odometry, Path
+    from sensor_msgs.msg import NavSatFix
+
+    from auv_sim.node import PARAMS as AUV
+    from foa_estimator.node import PARAMS as EST
+    from foa_interfaces.msg import AuvStateEstimate, DepthReport, FoaMeasurement, PlannerStatus
+    from foa_planner.node import PARAMS as PLAN
+    from usv_sim.node import PARAMS as USV
+
+    def value(specs, node, name):
+        return params[node].get(name, next(p.default for p in specs if p.name == name))
+
+    spec = [
+        ("auv_sim", AUV, {"ground_truth_topic": Odometry, "depth_topic": DepthReport}),
+        ("usv_sim", USV, {"gps_fix_topic": NavSatFix, "gps_vel_topic": TwistWithCovarianceStamped,
+                          "ground_truth_topic": Odometry, "foa_topic": FoaMeasurement}),
+        ("estimator", EST, {"estimate_topic": AuvStateEstimate, "odometry_topic": Odometry, "path_topic": Path}),
+        ("planner", PLAN, {"cmd_vel_topic": Twist, "status_topic": PlannerStatus, "path_topic": Path}),
+    ]
+    return {value(specs, node, name): cls for node, specs, names in spec for name, cls in names.items()}
+
+
+def _overrides(values: dict):
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def _ros_args(values: dict):
+    args = ["--ros-args"]
+    for key, value in values.items():
+        if isinstance(value, bool):
+            text = "true" if value else "false"
+        elif isinstance(value, list):
+            text = "[" + ",".join(f"'{v}'" if isinstance(v, str) else repr(v) for v in value) + "]"
+        else:
+            text = value if isinstance(value, str) else repr(value)
+        args += ["-p", f"{key}:={text}"]
+    return args
+
+
+def _progress(total, enabled):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", desc="foa run", leave=False)
+
+
+def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id=None, timeout_s=60.0,
+              keep=True) -> RunOutcome:
+    """Run the closed loop on DDS: every node in one executor (default), or each node as its
+    own OS process started like `ros2 run` (processes=True) with the recorder here. Ctrl-C
+    stops the run; the outcome says interrupted and holds what was recorded."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from foa_common.clock_node import SimClockNode
+
+    params = runconfig.node_parameters(cfg)
+    steps = runconfig.steps(cfg)
+    period_ns = round(cfg["run"]["step_period"] * 1e9)
+    context = Context()
+    rclpy.init(context=context, **({"domain_id": domain_id} if domain_id is not None else {}))
+    children, nodes, executor = [], [], None
+    outcome = RunOutcome([], 0, 0.0, 0.0)
+    bar = _progress(steps + 1, progress)
+    start = time.monotonic()
+    try:
+        recorder = RecorderNode(recorded_topics(params), ["auv_sim", "usv_sim", "estimator", "planner"], period_ns,
+                                writer=writer, keep=keep, context=context)
+        nodes.append(recorder)
+        if processes:
+            env = dict(os.environ)
+            if domain_id is not None:
+                env["ROS_DOMAIN_ID"] = str(domain_id)
+            for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:
+                children.append(subprocess.Popen([EXECUTABLES[name], *_ros_args(params[name])], env=env,
+                                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                                 start_new_session=True))
+            clock = None
+        else:
+            clock = SimClockNode(context=context, parameter_overrides=_overrides(params["sim_clock"]))
+            nodes.append(clock)
+            for name, cls in _node_classes().items():
+                nodes.append(cls(context=context, parameter_overrides=_overrides(params[name])))
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        last_progress = time.monotonic()
+        done = -1
+        while recorder.lockstep.steps_done < steps + 1:
+            if clock is not None and clock.failed:
+                raise RunError(f"simulation failed: {clock.failed}")
+            dead = [c for c in children if c.poll() is not None]
+            if dead:
+                out = dead[0].communicate()[0]
+                raise RunError(f"{dead[0].args[0]} exited with {dead[0].returncode} at step "
+                               f"{recorder.lockstep.steps_done}:\n{out[-3000:]}")
+            executor.spin_once(timeout_sec=0.05)
+            if recorder.lockstep.steps_done != done:
+                if bar is not None:
+                    bar.update(recorder.lockstep.steps_done - max(done, 0))
+                done = recorder.lockstep.steps_done
+                last_progress = time.monotonic()
+            elif time.monotonic() - last_progress > timeout_s:
+                raise RunError(f"run stalled at step {done} (no progress for {timeout_s} s)")
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        outcome.wall_time = time.monotonic() - start
+        for child in children:
+            if child.poll() is None:
+                os.killpg(child.pid, signal.SIGINT)
+        for child in children:
+            try:
+                child.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(child.pid, signal.SIGKILL)
+                child.communicate()
+        if executor is not None:
+            executor.shutdown()
+        recorder_node = nodes[0] if nodes else None
+        if recorder_node is not None:
+            outcome.messages = recorder_node.messages
+            outcome.steps_done = recorder_node.lockstep.steps_done
+            outcome.lost = dict(recorder_node.lost)
+            outcome.received = dict(recorder_node.received)
+        for node in nodes:
+            counters = getattr(node, "counters", None)
+            if isinstance(counters, dict):
+                outcome.counters[node.get_name()] = dict(counters)
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        context.destroy()
+    outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
+    return outcome
+
+
+def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
+    """The fast path: the same nodes and recorder on a DirectBus, ticked in dependency order."""
+    import rclpy
+    from rclpy.context import Context
+
+    from foa_common.lockstep import DirectBus
+
+    params = runconfig.node_parameters(cfg)
+    steps = runconfig.steps(cfg)
+    period_ns = round(cfg["run"]["step_period"] * 1e9)
+    context = Context()
+    rclpy.init(context=context)
+    bus = DirectBus()
+    nodes = []
+    outcome = RunOutcome([], 0, 0.0, 0.0)
+    bar = _progress(steps + 1, progress)
+    start = time.monotonic()
+    try:
+        for name, cls in _node_classes().items():
+            nodes.append(cls(bus=bus, context=context, parameter_overrides=_overrides(params[name])))
+        recorder = RecorderNode(recorded_topics(params), ["auv_sim", "usv_sim", "estimator", "planner"], period_ns,
+                                writer=writer, keep=keep, bus=bus, context=context)
+        nodes.append(recorder)
+        for step in range(steps + 1):
+            bus.tick(step, step * period_ns)
+            if bar is not None:
+                bar.update(1)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        outcome.wall_time = time.monotonic() - start
+        if len(nodes) == 5:
+            outcome.messages = nodes[-1].messages
+            outcome.steps_done = nodes[-1].lockstep.steps_done
+            outcome.lost = dict(nodes[-1].lost)
+            outcome.received = dict(nodes[-1].received)
+        for node in nodes:
+            counters = getattr(node, "counters", None)
+            if isinstance(counters, dict):
+                outcome.counters[node.get_name()] = dict(counters)
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        context.destroy()
+    outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
+    return outcome
