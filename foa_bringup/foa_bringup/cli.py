@@ -1,7 +1,11 @@
 """The `foa` command: the user's entry point to the stack (`ros2 run foa_bringup foa ...`).
 
-Subcommands available now: `replay`. The closed-loop `run`, `sweep` and `plot` arrive with the
-closed-loop work and are not offered before they exist.
+  foa run       one closed-loop run (both sims, estimator, planner, clock, recorder) into a run folder
+  foa replay    a recorded bag into the estimator
+  foa metrics   metrics of any bag with ground truth
+  foa plot      redraw the figures of a run folder or a sweep folder
+  foa sweep     the paper's study: Monte Carlo over cases x trajectories, and the factor sweeps
+  foa repair    rewrite a bag whose recorder was killed into a complete one
 """
 
 from __future__ import annotations
@@ -61,10 +65,168 @@ def cmd_replay(args) -> int:
     return 0 if not result.read_error else 3
 
 
+def _run_config(args):
+    from foa_bringup import runconfig
+
+    cfg = runconfig.load(args.config)
+    overrides = list(args.set or [])
+    for key in ("case", "mode", "seed", "duration"):
+        value = getattr(args, key, None)
+        if value is not None:
+            overrides.append(f"run.{key}={value}")
+    if getattr(args, "steps", None) is not None:
+        step_period = runconfig.apply_overrides(cfg, overrides)["run"]["step_period"]
+        overrides.append(f"run.duration={args.steps * step_period}")
+    return runconfig.apply_overrides(cfg, overrides)
+
+
+def cmd_run(args) -> int:
+    import datetime
+    import pathlib
+
+    from foa_bringup import runconfig
+    from foa_bringup.graph import RunError
+    from foa_bringup.runner import execute, summary_table
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        cfg = _run_config(args)
+    except runconfig.ConfigError as exc:
+        print(f"foa run: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or pathlib.Path("runs") / (
+        f"{cfg['run']['case']}_{cfg['run']['mode']}_seed{cfg['run']['seed']}_"
+        f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    try:
+        summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
+                          figures=not args.no_figures)
+    except (RunError, FileExistsError) as exc:
+        print(f"foa run: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:   # a node refusing a parameter, say: the reason, not a traceback
+        from foa_common.params import ParameterError
+
+        if isinstance(exc, ParameterError):
+            print(f"foa run: {exc}", file=sys.stderr)
+            return 2
+        raise
+    print(f"run folder: {summary.out_dir}")
+    print(summary_table(summary, cfg))
+    if summary.lost:
+        print(f"foa run: messages lost in recording: {summary.lost}", file=sys.stderr)
+        return 1
+    return 130 if summary.interrupted else 0
+
+
+def cmd_metrics(args) -> int:
+    import json
+
+    from foa_bringup import metrics, tables
+    from foa_bringup.bags import BagReadError, bag_custom_data
+
+    limit = args.final_error_limit
+    try:
+        run_tables = tables.from_bag(args.bag)
+    except BagReadError as exc:
+        print(f"foa metrics: {exc}", file=sys.stderr)
+        return 1
+    if not len(run_tables.auv_truth.t):
+        print(f"foa metrics: {args.bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
+              file=sys.stderr)
+        return 1
+    result = metrics.run_metrics(run_tables, limit)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        for key, value in result.as_dict().items():
+            if not key.startswith("sse_"):
+                print(f"{key}: {value}")
+        seed = bag_custom_data(args.bag).get("seed")
+        if seed is not None:
+            print(f"seed (from the bag): {seed}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    import pathlib
+
+    folder = pathlib.Path(args.folder)
+    if (folder / "bag").exists():
+        from foa_bringup import tables
+        from foa_bringup.plots import run_figures
+
+        paths = run_figures(tables.from_bag(folder / "bag"), folder / "figures", title=f"({folder.name})")
+    elif (folder / "runs.csv").exists():
+        from foa_bringup.sweep import draw_figures
+
+        paths = draw_figures(folder)
+    else:
+        print(f"foa plot: {folder} is neither a run folder (bag/) nor a sweep folder (runs.csv)", file=sys.stderr)
+        return 2
+    for path in paths:
+        print(path)
+    return 0
+
+
+def cmd_repair(args) -> int:
+    from foa_bringup.bags import BagReadError, repair_bag
+
+    try:
+        result = repair_bag(args.bag, args.out)
+    except (BagReadError, FileExistsError) as exc:
+        print(f"foa repair: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}: {result.messages} messages on {len(result.topics)} topics")
+    if result.error:
+        print(f"the damaged end was dropped: {result.error}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from foa_bringup import sweep
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        plan = sweep.build_plan(args.study, runs=args.runs, cases=args.cases, modes=args.modes,
+                                factors=args.factors, overrides=args.set, duration=args.duration,
+                                config=args.config)
+    except (ValueError, KeyError) as exc:
+        print(f"foa sweep: {exc}", file=sys.stderr)
+        return 2
+    result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
+                             progress=not args.no_progress, limit=args.limit)
+    print(f"{result.done} runs done ({result.skipped} already there), {result.failed} failed; "
+          f"wall {result.wall_time:.1f} s -> {args.out}")
+    if result.complete:
+        for path in sweep.finish(args.out, figures=not args.no_figures):
+            print(path)
+    return 0 if result.failed == 0 else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="foa", description="FOA-based AUV tracking from a USV: replay recorded bags into the estimator.")
+        prog="foa", description="FOA-based AUV tracking from a USV: closed-loop runs, bag replay, metrics, "
+                                "figures and the paper's study.")
     sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="one closed-loop run, recorded, with metrics and figures",
+                         description="Run both simulators, the estimator, the planner, the lockstep clock and the "
+                                     "recorder in sim time (one process by default) and write a run folder: the "
+                                     "MCAP bag, config.yaml, metrics.yaml and figures/.")
+    run.add_argument("--case", help="AUV case (case1..case5; default from the config: case1)")
+    run.add_argument("--mode", help="USV trajectory: optimized, straight, linear_follow, sin_follow_1..3")
+    run.add_argument("--seed", type=int, help="seed (default 0)")
+    run.add_argument("--steps", type=int, help="number of steps after tick 0 (sets the duration)")
+    run.add_argument("--duration", type=float, help="sim time [s]")
+    run.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE",
+                     help="override: run.KEY=VALUE or NODE.PARAM=VALUE (auv_sim, usv_sim, estimator, planner)")
+    run.add_argument("--config", help="run config YAML (default: foa_bringup/config/run.yaml)")
+    run.add_argument("--out", help="run folder (default runs/CASE_MODE_seedS_TIME)")
+    run.add_argument("--processes", action="store_true",
+                     help="every node its own OS process (as ros2 run starts them) over DDS on loopback")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.set_defaults(func=cmd_run)
+
     rep = sub.add_parser(
         "replay", help="replay a rosbag2 bag (MCAP or sqlite3) into estimator_node",
         description="Feed a bag's sensor topics (FOA, depth, GPS fix and velocity) to estimator_node in "
@@ -77,6 +239,41 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_ros_options(rep)
     rep.set_defaults(func=cmd_replay)
+
+    met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
+    met.add_argument("bag", help="rosbag2 bag folder or .mcap file")
+    met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
+    met.add_argument("--json", action="store_true", help="print JSON")
+    met.set_defaults(func=cmd_metrics)
+
+    plot = sub.add_parser("plot", help="redraw the figures of a run folder or a sweep folder")
+    plot.add_argument("folder")
+    plot.set_defaults(func=cmd_plot)
+
+    rpr = sub.add_parser("repair", help="rewrite a bag whose recorder was killed into a complete bag")
+    rpr.add_argument("bag", help="the damaged bag folder or .mcap file")
+    rpr.add_argument("--out", required=True, help="new bag folder")
+    rpr.set_defaults(func=cmd_repair)
+
+    swp = sub.add_parser("sweep", help="the paper's study (sections 5.1, 5.2) on the fast path",
+                         description="Monte Carlo runs (seeds 0..E-1 per cell) on the fast path, in parallel, "
+                                     "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
+    swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
+    swp.add_argument("--study", choices=("all", "trajectories", "factors"), default="all",
+                     help="cases x trajectories (5.1), factor sweeps (5.2), or both")
+    swp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs per cell E (default from sweep.yaml)")
+    swp.add_argument("--cases", nargs="+", help="subset of cases")
+    swp.add_argument("--modes", nargs="+", help="subset of trajectories")
+    swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
+    swp.add_argument("--duration", type=float, help="sim time per run [s]")
+    swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
+    swp.add_argument("--config", help="run config YAML")
+    swp.add_argument("--workers", type=int, default=1, help="local worker processes")
+    swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
+    swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
+    swp.add_argument("--no-progress", action="store_true")
+    swp.add_argument("--no-figures", action="store_true")
+    swp.set_defaults(func=cmd_sweep)
     return parser
 
 

@@ -106,7 +106,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     stops the run; the outcome says interrupted and holds what was recorded."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     from foa_common.clock_node import SimClockNode
 
@@ -158,7 +158,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
                 last_progress = time.monotonic()
             elif time.monotonic() - last_progress > timeout_s:
                 raise RunError(f"run stalled at step {done} (no progress for {timeout_s} s)")
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         outcome.interrupted = True
     finally:
         if bar is not None:
