@@ -1,0 +1,318 @@
+"""`foa sweep`: the study as many fast-path runs, in parallel, resumable.
+
+A plan is a list of runs, each (study, cell, seed) with the overrides that make it. Runs go to
+local worker processes (`workers`) or to a Dask cluster (`scheduler`); every finished run adds
+a row to OUT/runs.csv (rewritten sorted, atomically, so an interrupted sweep leaves a valid
+file) and its error trace to OUT/traces/. Re-running with the same OUT skips the runs already
+there. runs.csv holds only what (config, seed) determines; wall times go to OUT/timing.csv.
+`finish` writes the aggregated tables (cells.csv, factors.csv, estimators.csv) and figures.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import pathlib
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+
+from foa_bringup import metrics, runconfig
+
+ROW_FIELDS = ["study", "cell", "case", "mode", "method", "factor", "value", "seed", "estimates",
+              "first_estimate_time", "rmse_position", "rmse_velocity", "final_position_error", "mean_nees6",
+              "mean_nees3", "usv_mas", "usv_matr", "auv_mas", "auv_matr", "diverged", "divergence_reason",
+              "sse_position", "sse_velocity"]
+
+
+@dataclass(frozen=True)
+class RunTask:
+    study: str
+    cell: str
+    case: str
+    mode: str
+    method: str
+    factor: str
+    value: str
+    seed: int
+    overrides: tuple
+    config_path: str
+
+    @property
+    def key(self):
+        return (self.study, self.cell, self.seed)
+
+
+def default_sweep_path() -> pathlib.Path:
+    return runconfig.default_config_path().with_name("sweep.yaml")
+
+
+def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
+               config=None, sweep_config=None):
+    """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', or 'all'."""
+    spec = yaml.safe_load(pathlib.Path(sweep_config or default_sweep_path()).read_text())
+    base = list(overrides or []) + [f"run.duration={duration or spec['duration']}"]
+    config_path = str(config or runconfig.default_config_path())
+    runconfig.apply_overrides(runconfig.load(config_path), base)    # refuse bad overrides now
+    studies = ["trajectories", "factors", "estimators"] if study == "all" else [study]
+    tasks = []
+
+    def add(study_name, cell, case, mode, method, factor, value, extra, n):
+        for seed in range(n):
+            tasks.append(RunTask(study_name, cell, case, mode, method, factor, str(value), seed,
+                                 tuple(base + [f"run.case={case}", f"run.mode={mode}",
+                                               f"run.estimator_method={method}", f"run.seed={seed}"] + extra),
+                                 config_path))
+
+    if "trajectories" in studies:
+        s = spec["trajectories"]
+        for case in cases or s["cases"]:
+            for mode in modes or s["modes"]:
+                add("trajectories", f"{case}/{mode}", case, mode, "iterated_ekf", "", "", [], runs or s["runs"])
+    if "factors" in studies:
+        s = spec["factors"]
+        for name, sweep in s["sweeps"].items():
+            if factors and name not in factors:
+                continue
+            for case in cases or s["cases"]:
+                for value in sweep["values"]:
+                    add("factors", f"{name}={value}/{case}", case, s["mode"], "iterated_ekf", name, value,
+                        [f"{sweep['key']}={value}"], runs or s["runs"])
+    if "estimators" in studies:
+        s = spec["estimators"]
+        for case in cases or s["cases"]:
+            for method in s["methods"]:
+                add("estimators", f"{case}/{method}", case, s["mode"], method, "", "", [], runs or s["runs"])
+    if factors:
+        unknown = set(factors) - set(spec["factors"]["sweeps"])
+        if unknown:
+            raise ValueError(f"unknown factors {sorted(unknown)} (known: {sorted(spec['factors']['sweeps'])})")
+    # Each run's config must resolve (e.g. a value out of range is refused before any run starts).
+    for task in tasks[:: max(1, len(tasks) // 50)]:
+        runconfig.apply_overrides(runconfig.load(config_path), list(task.overrides))
+    return tasks
+
+
+def run_one(task: RunTask):
+    """One fast-path run: (row, trace arrays, wall time). Runs in a worker process."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from foa_bringup import tables
+    from foa_bringup.graph import run_direct
+
+    cfg = runconfig.apply_overrides(runconfig.load(task.config_path), list(task.overrides))
+    outcome = run_direct(cfg)
+    run_tables = tables.from_messages(outcome.messages)
+    result = metrics.run_metrics(run_tables, cfg["run"]["divergence_error"]).as_dict()
+    row = {"study": task.study, "cell": task.cell, "case": task.case, "mode": task.mode, "method": task.method,
+           "factor": task.factor, "value": task.value, "seed": task.seed}
+    row.update({k: result[k] for k in ROW_FIELDS if k in result})
+    t, ae_p, ae_v = metrics.errors_over_time(run_tables)
+    return row, {"t": t, "ae_position": ae_p, "ae_velocity": ae_v}, outcome.wall_time
+
+
+def _format(value):
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def read_rows(path) -> list:
+    path = pathlib.Path(path)
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _write_rows(path, rows):
+    path = pathlib.Path(path)
+    rows = sorted(rows, key=lambda r: (r["study"], r["cell"], int(r["seed"])))
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=ROW_FIELDS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _format(row[k]) for k in ROW_FIELDS})
+    os.replace(tmp, path)
+
+
+def _trace_name(task_or_row):
+    get = (lambda k: getattr(task_or_row, k)) if isinstance(task_or_row, RunTask) else task_or_row.get
+    return f"{get('study')}__{get('cell').replace('/', '__').replace('=', '-')}__seed{get('seed')}.npz"
+
+
+@dataclass
+class SweepResult:
+    done: int
+    skipped: int
+    failed: int
+    wall_time: float
+    complete: bool
+
+
+def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) -> SweepResult:
+    out = pathlib.Path(out)
+    (out / "traces").mkdir(parents=True, exist_ok=True)
+    (out / "plan.yaml").write_text(yaml.safe_dump(
+        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks})}, sort_keys=False))
+    rows = {(r["study"], r["cell"], int(r["seed"])): r for r in read_rows(out / "runs.csv")}
+    todo = [t for t in tasks if t.key not in rows]
+    skipped = len(tasks) - len(todo)
+    if limit is not None:
+        todo = todo[:limit]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), initial=skipped, unit="run", desc="foa sweep")
+    start = time.monotonic()
+    done = failed = 0
+    timing = out / "timing.csv"
+
+    def finished(task, result):
+        nonlocal done
+        row, trace, wall = result
+        np.savez(out / "traces" / _trace_name(task), **trace)
+        rows[task.key] = row
+        _write_rows(out / "runs.csv", rows.values())
+        new = not timing.exists()
+        with open(timing, "a") as fh:
+            if new:
+                fh.write("study,cell,seed,wall_time_s\n")
+            fh.write(f"{task.study},{task.cell},{task.seed},{wall:.3f}\n")
+        done += 1
+        if bar is not None:
+            bar.update(1)
+
+    def failure(task, exc):
+        nonlocal failed
+        failed += 1
+        with open(out / "failures.log", "a") as fh:
+            fh.write(f"{task.study} {task.cell} seed {task.seed}: {type(exc).__name__}: {exc}\n")
+
+    try:
+        if scheduler:
+            from distributed import Client, as_completed
+
+            with Client(scheduler) as client:
+                futures = {client.submit(run_one, t, pure=False): t for t in todo}
+                for future in as_completed(futures):
+                    try:
+                        finished(futures[future], future.result())
+                    except Exception as exc:
+                        failure(futures[future], exc)
+        elif workers <= 1:
+            for task in todo:
+                try:
+                    finished(task, run_one(task))
+                except Exception as exc:
+                    failure(task, exc)
+        else:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor, as_completed as done_first
+
+            with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = {pool.submit(run_one, t): t for t in todo}
+                for future in done_first(futures):
+                    try:
+                        finished(futures[future], future.result())
+                    except Exception as exc:
+                        failure(futures[future], exc)
+    finally:
+        if bar is not None:
+            bar.close()
+    complete = all(t.key in rows for t in tasks)
+    return SweepResult(done, skipped, failed, time.monotonic() - start, complete)
+
+
+# ---- aggregation ----------------------------------------------------------------------------
+AGG_FIELDS = ["runs", "rmse_position", "rmse_velocity", "usv_mas", "usv_matr", "auv_matr", "mean_nees6",
+              "mean_nees3", "diverged_fraction", "estimates_mean"]
+
+
+def aggregate(rows):
+    """Pooled RMSE (all runs' and steps' squared errors), mean MAS/MATR/NEES, divergence rate."""
+    def f(r, k):
+        return float(r[k])
+
+    n_est = np.array([f(r, "estimates") for r in rows])
+    nees6 = [f(r, "mean_nees6") for r in rows if math.isfinite(f(r, "mean_nees6"))]
+    nees3 = [f(r, "mean_nees3") for r in rows if math.isfinite(f(r, "mean_nees3"))]
+    return {
+        "runs": len(rows),
+        "rmse_position": metrics.pooled_rmse([f(r, "sse_position") for r in rows], n_est),
+        "rmse_velocity": metrics.pooled_rmse([f(r, "sse_velocity") for r in rows], n_est),
+        "usv_mas": float(np.mean([f(r, "usv_mas") for r in rows])),
+        "usv_matr": float(np.mean([f(r, "usv_matr") for r in rows])),
+        "auv_matr": float(np.mean([f(r, "auv_matr") for r in rows])),
+        "mean_nees6": float(np.mean(nees6)) if nees6 else float("nan"),
+        "mean_nees3": float(np.mean(nees3)) if nees3 else float("nan"),
+        "diverged_fraction": float(np.mean([r["diverged"] == "True" for r in rows])),
+        "estimates_mean": float(np.mean(n_est)),
+    }
+
+
+def _write_table(path, keys, groups):
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(list(keys) + AGG_FIELDS)
+        for key, rows in groups:
+            agg = aggregate(rows)
+            writer.writerow(list(key) + [_format(agg[k]) for k in AGG_FIELDS])
+
+
+def tables_of(out):
+    """{study: [(group key, rows)]} of a sweep folder's runs.csv."""
+    rows = read_rows(pathlib.Path(out) / "runs.csv")
+    grouped = {}
+    for r in rows:
+        if r["study"] == "trajectories":
+            key = (r["case"], r["mode"])
+        elif r["study"] == "factors":
+            key = (r["factor"], r["value"], r["case"])
+        else:
+            key = (r["case"], r["method"])
+        grouped.setdefault(r["study"], {}).setdefault(key, []).append(r)
+    return {study: sorted(groups.items()) for study, groups in grouped.items()}
+
+
+def finish(out, figures=True) -> list:
+    out = pathlib.Path(out)
+    tabs = tables_of(out)
+    paths = []
+    heads = {"trajectories": ("case", "mode"), "factors": ("factor", "value", "case"), "estimators": ("case", "method")}
+    names = {"trajectories": "cells.csv", "factors": "factors.csv", "estimators": "estimators.csv"}
+    for study, groups in tabs.items():
+        _write_table(out / names[study], heads[study], groups)
+        paths.append(out / names[study])
+    if figures:
+        paths += draw_figures(out)
+    return paths
+
+
+def draw_figures(out) -> list:
+    from foa_bringup.plots import sweep_figures
+
+    out = pathlib.Path(out)
+    tabs = tables_of(out)
+    cells, traces, factor_cells = [], {}, {}
+    for (case, mode), rows in tabs.get("trajectories", []):
+        cells.append({"case": case, "mode": mode, **aggregate(rows)})
+        series = []
+        for r in rows:
+            path = out / "traces" / _trace_name(r)
+            if path.exists():
+                with np.load(path) as data:
+                    series.append((data["t"], data["ae_position"]))
+        if series:
+            grid = np.unique(np.concatenate([s[0] for s in series]))
+            stacked = np.array([np.interp(grid, t, ae, left=np.nan, right=np.nan) for t, ae in series if len(t)])
+            if len(stacked):
+                with np.errstate(all="ignore"):
+                    traces[(case, mode)] = (grid, np.nanmean(stacked, axis=0))
+    for (factor, value, case), rows in tabs.get("factors", []):
+        factor_cells.setdefault(factor, []).append({"value": float(value), "case": case, **aggregate(rows)})
+    return sweep_figures(cells, traces, factor_cells, out / "figures")
