@@ -34,3 +34,27 @@ def spin_until(executor, predicate, timeout_s, message):
         if time.monotonic() > deadline:
             pytest.fail(f"timed out after {timeout_s} s: {message() if callable(message) else message}")
         executor.spin_once(timeout_sec=0.05)
+
+
+def canonical_messages(messages, store=None):
+    """(topic, log time, CDR bytes) of recorded messages, PlannerStatus.solve_time zeroed: the
+    one wall-clock field of a run (how long the swarm took), the only thing that may differ
+    between two runs of one (config, seed). messages: (topic, log_ns, rosbags object)."""
+    from foa_bringup.bags import typestore
+
+    store = store or typestore()
+    out = []
+    for topic, log_ns, obj in messages:
+        msgtype = type(obj).__msgtype__
+        if msgtype == "foa_interfaces/msg/PlannerStatus":
+            obj.solve_time = 0.0
+        out.append((topic, log_ns, bytes(store.serialize_cdr(obj, msgtype))))
+    return out
+
+
+def bag_messages(path):
+    """(topic, log time, rosbags object) of every message of a bag, in log-time order."""
+    from foa_bringup.bags import read_messages, typestore
+
+    store = typestore()
+    return [(m.topic, m.log_time_ns, store.deserialize_cdr(m.raw, m.msgtype)) for m in read_messages(path)]

@@ -99,7 +99,7 @@ def cmd_run(args) -> int:
         f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}")
     try:
         summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
-                          figures=not args.no_figures)
+                          figures=not args.no_figures, chunk_size=args.chunk_size)
     except (RunError, FileExistsError) as exc:
         print(f"foa run: {exc}", file=sys.stderr)
         return 1
@@ -223,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="run folder (default runs/CASE_MODE_seedS_TIME)")
     run.add_argument("--processes", action="store_true",
                      help="every node its own OS process (as ros2 run starts them) over DDS on loopback")
+    run.add_argument("--chunk-size", type=int, default=256 * 1024, metavar="BYTES",
+                     help="MCAP chunk size: what a killed recorder can lose at most (default 256 KiB)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.set_defaults(func=cmd_run)

@@ -30,7 +30,8 @@ class RunSummary:
     recorded: dict
 
 
-def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None) -> RunSummary:
+def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
+            chunk_size: int = 256 * 1024) -> RunSummary:
     from foa_bringup.bags import BagWriter
     from foa_bringup.graph import run_graph
 
@@ -39,7 +40,8 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
         raise FileExistsError(f"{out_dir}/bag exists already: choose another --out folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     config_text = runconfig.to_yaml(cfg)
-    writer = BagWriter(out_dir / "bag", custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
+    writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
+                       custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:
         outcome = run_graph(cfg, writer=writer, processes=processes, progress=progress, domain_id=domain_id)
     finally:

@@ -1,0 +1,147 @@
+"""`foa run` end to end: a short closed-loop run in one process and as separate OS processes
+record the same bag; the bag reopens with rosbags and with mcap-ros2-support, holds the config
+and seed, lost nothing; metrics and figures are written; bad input is refused with a reason;
+Ctrl-C leaves a complete, readable bag."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from helpers import bag_messages, canonical_messages
+
+STEPS = 16
+
+
+def _foa(*args, timeout=240):
+    return subprocess.run(["foa", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("runs")
+    inproc = _foa("run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "inproc"), "--no-progress")
+    procs = _foa("run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "procs"), "--no-progress",
+                 "--processes", "--no-figures")
+    assert inproc.returncode == 0, inproc.stdout + inproc.stderr
+    assert procs.returncode == 0, procs.stdout + procs.stderr
+    return base, inproc, procs
+
+
+def test_in_process_and_processes_record_the_same_bag(runs):
+    base, _, _ = runs
+    a = canonical_messages(bag_messages(base / "inproc" / "bag"))
+    b = canonical_messages(bag_messages(base / "procs" / "bag"))
+    assert len(a) > 10 * STEPS
+    assert a == b
+
+
+def test_run_folder_and_summary(runs):
+    base, inproc, _ = runs
+    run = base / "inproc"
+    for name in ("config.yaml", "metrics.yaml", "figures/plan_view.png", "figures/errors.png",
+                 "figures/planner_costs.png", "bag/metadata.yaml", "bag/bag.mcap"):
+        assert (run / name).exists(), name
+    out = inproc.stdout
+    for label in ("position RMSE", "velocity RMSE", "USV MAS / MATR", "mean NEES", "steps", "real-time factor"):
+        assert label in out, out
+    result = yaml.safe_load((run / "metrics.yaml").read_text())
+    assert result["recording"]["lost"] == {}
+    assert result["steps"] == STEPS + 1
+    # Every topic of the contract is in the bag, /clock once per step.
+    counts = result["recording"]["recorded"]
+    for topic in ("/usv/acoustic/foa", "/usv/acoustic/depth", "/usv/gps/fix", "/usv/gps/vel", "/usv/cmd_vel",
+                  "/auv/estimate", "/planner/status", "/sim/auv/ground_truth", "/sim/usv/ground_truth", "/clock"):
+        assert topic in counts, topic
+    assert counts["/clock"] == STEPS + 1
+    assert counts["/usv/cmd_vel"] == STEPS + 1
+
+
+def test_bag_reopens_with_rosbags_and_mcap_ros2_and_holds_config_and_seed(runs):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    from foa_bringup.bags import typestore
+
+    bag = runs[0] / "inproc" / "bag"
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        n_rosbags = sum(1 for _ in reader.messages())
+        info = {c.topic: c.msgcount for c in reader.connections}
+    with open(bag / "bag.mcap", "rb") as fh:
+        decoded = list(make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
+    assert n_rosbags == len(decoded) == sum(info.values())
+    foa = [ros_msg for _, channel, _, ros_msg in decoded if channel.topic == "/usv/acoustic/foa"]
+    assert foa and all(9000 < m.frequency < 11000 for m in foa)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap" and meta["message_count"] == n_rosbags
+    assert meta["custom_data"]["seed"] == "4"
+    assert yaml.safe_load(meta["custom_data"]["foa_run_config"])["run"]["seed"] == 4
+    with open(bag / "bag.mcap", "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        assert summary.chunk_indexes, "the bag must be chunked"
+        records = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert records["foa_run"]["seed"] == "4"
+    # Chunk CRCs are written (and checked on a validating read).
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Chunk
+
+    with open(bag / "bag.mcap", "rb") as fh:
+        chunks = [r for r in StreamReader(fh, validate_crcs=True, emit_chunks=True).records if isinstance(r, Chunk)]
+    assert chunks and all(c.uncompressed_crc != 0 for c in chunks)
+
+
+def test_metrics_command_on_the_bag_equals_the_run(runs):
+    run = runs[0] / "inproc"
+    out = _foa("metrics", str(run / "bag"), "--json")
+    assert out.returncode == 0, out.stderr
+    import json
+
+    from_bag = json.loads(out.stdout)
+    from_run = yaml.safe_load((run / "metrics.yaml").read_text())["metrics"]
+    for key in ("rmse_position", "rmse_velocity", "usv_mas", "usv_matr", "mean_nees6", "estimates"):
+        assert from_bag[key] == pytest.approx(from_run[key], rel=1e-12), key
+
+
+def test_plot_redraws_run_figures(runs):
+    run = runs[0] / "procs"
+    out = _foa("plot", str(run))
+    assert out.returncode == 0, out.stderr
+    assert (run / "figures" / "plan_view.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--mode", "zigzag"], "mode"),
+    (["-p", "auv_sim.start_depth=-5"], "start_depth"),
+    (["-p", "run.step_period=0"], "step_period"),
+    (["-p", "nonsense"], "SECTION.NAME=VALUE"),
+])
+def test_bad_input_is_refused_with_a_reason(tmp_path, args, message):
+    out = _foa("run", "--steps", "3", "--out", str(tmp_path / "r"), "--no-progress", *args, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path):
+    run = tmp_path / "r"
+    proc = subprocess.Popen(["foa", "run", "--steps", "5000", "--out", str(run), "--no-progress", "--no-figures"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    while not ((run / "bag" / "bag.mcap").exists() and (run / "bag" / "bag.mcap").stat().st_size > 1000):
+        assert proc.poll() is None, proc.communicate()[0]
+        assert time.monotonic() < deadline, "the run never started writing its bag"
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out
+    assert "interrupted" in out
+    messages = bag_messages(run / "bag")      # a complete bag: index and summary present
+    assert len(messages) > 20
+    result = yaml.safe_load((run / "metrics.yaml").read_text())
+    assert result["interrupted"] is True and result["recording"]["lost"] == {}
