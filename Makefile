@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ENV := source ros2_ws/env.sh
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo benchmarks clean
+.PHONY: setup test demo study benchmarks clean
 
 setup:
 	bash scripts/setup.sh
@@ -13,6 +13,9 @@ test: setup
 
 demo: setup
 	$(ENV) && bash scripts/demo.sh
+
+study: setup
+	$(ENV) && bash scripts/study.sh
 
 benchmarks: setup
 	$(ENV) && for b in benchmarks/bench_*.py; do python "$$b" || exit 1; done

@@ -82,12 +82,26 @@ def test_nan_fim_raises():
         mm.crlb(np.full((6, 6), np.nan))
 
 
+def _kernel_crlb(info):
+    """The planner's compiled CRLB (foa_planner.window_kernel.window_bound) over a batch."""
+    from foa_planner.window_kernel import window_bound
+
+    bound = np.full(info.shape[:-1], np.inf)
+    observable = np.zeros(info.shape[0], dtype=bool)
+    out = np.empty(6)
+    for i, matrix in enumerate(info):
+        observable[i] = window_bound(np.ascontiguousarray(matrix), mm.DEFAULT_MAX_CONDITION, out)
+        if observable[i]:
+            bound[i] = out
+    return bound, observable
+
+
 def _rotated(eigenvalues, rng):
     q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
     return q @ np.diag(eigenvalues) @ q.T
 
 
-def test_cholesky_crlb_equals_eigen_crlb_and_refuses_what_it_refuses():
+def test_planner_kernel_crlb_equals_eigen_crlb_and_refuses_what_it_refuses():
     rng = np.random.default_rng(5)
     a = rng.normal(size=(50, 6, 6))
     info = a @ np.swapaxes(a, -1, -2) + 0.05 * np.eye(6)
@@ -97,19 +111,19 @@ def test_cholesky_crlb_equals_eigen_crlb_and_refuses_what_it_refuses():
     info[8] = 0.0                                                     # no information
     info[9] = _rotated([1.0, 1.0, 1.0, 1.0, 1.0, 1e-15], rng)         # condition ~1e15
     eigen = mm.crlb(info)
-    bound, observable = mm.crlb_cholesky(info)
+    bound, observable = _kernel_crlb(info)
     np.testing.assert_array_equal(observable, eigen.observable)
     assert not observable[7:10].any()
     assert np.all(np.isinf(bound[~observable])) and not np.isnan(bound).any()
     np.testing.assert_allclose(bound[observable], eigen.bound[observable], rtol=1e-9)
 
 
-def test_cholesky_crlb_is_stricter_than_eigen_crlb_by_at_most_36x():
+def test_planner_kernel_crlb_is_stricter_than_eigen_crlb_by_at_most_36x():
     # tr(A) tr(A^-1) bounds the condition number from above, within a factor 36 for 6x6.
     rng = np.random.default_rng(6)
     info = np.stack([_rotated(np.logspace(0, -e, 6), rng) for e in np.linspace(8, 14, 200)])
     eigen = mm.crlb(info)
-    _, observable = mm.crlb_cholesky(info)
+    _, observable = _kernel_crlb(info)
     assert np.all(eigen.observable[observable])                       # never laxer
     assert np.all(observable[eigen.condition <= mm.DEFAULT_MAX_CONDITION / 36])
     assert observable.any() and not observable.all()

@@ -6,6 +6,7 @@
   foa plot      redraw the figures of a run folder or a sweep folder
   foa sweep     the paper's study: Monte Carlo over cases x trajectories, and the factor sweeps
   foa repair    rewrite a bag whose recorder was killed into a complete one
+  foa report    docs/results.md from a finished sweep
 """
 
 from __future__ import annotations
@@ -203,6 +204,19 @@ def cmd_sweep(args) -> int:
     return 0 if result.failed == 0 else 1
 
 
+def cmd_report(args) -> int:
+    import pathlib
+
+    from foa_bringup import report
+
+    if not (pathlib.Path(args.sweep) / "runs.csv").exists():
+        print(f"foa report: {args.sweep} has no runs.csv (run foa sweep first)", file=sys.stderr)
+        return 2
+    report.build(args.sweep, args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="foa", description="FOA-based AUV tracking from a USV: closed-loop runs, bag replay, metrics, "
@@ -276,6 +290,11 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--no-progress", action="store_true")
     swp.add_argument("--no-figures", action="store_true")
     swp.set_defaults(func=cmd_sweep)
+
+    rpt = sub.add_parser("report", help="docs/results.md from a finished sweep: the paper's claims, checked")
+    rpt.add_argument("sweep", help="sweep folder")
+    rpt.add_argument("--out", default="docs/results.md", help="markdown file (figures go to its folder's figures/)")
+    rpt.set_defaults(func=cmd_report)
     return parser
 
 

@@ -1,19 +1,21 @@
-"""The receding-horizon trajectory cost of eqs. 17-22, vectorised over particles and steps.
+"""The receding-horizon trajectory cost of eqs. 17-22, for all particles and steps in one call.
 
-Pure numpy, no rclpy. For candidate USV inputs U (P particles x (M+1) steps x [v, omega]):
+numpy plus a numba-compiled inner loop (window_kernel), no rclpy. For candidate USV inputs U
+(P particles x (M+1) steps x [v, omega]):
 - the USV is predicted by eq. 22 from its current state: x_s(i+k+1) = x_s(i+k) +
   [v cos psi, v sin psi, 0, omega] T0;
 - the AUV by the constant-velocity model from the current estimate: x_u(i+k) = F^k x_hat;
 - the window ending at step i+k holds the last N USV states, measured ones (the past) and
   predicted ones (the plan) mixed;
 - F1(k) = sum over the 3 position axes of sqrt(CRLB) of that window (eq. 17, using the
-  estimator's Fisher information, measurement_model.fisher_information), F2(k) = d1 + d2
+  estimator's measurement model: measurement_model.fisher_information and crlb in
+  `evaluate_reference`, the same maths compiled in `TrajectoryCost`), F2(k) = d1 + d2
   (eq. 18), F3(k) = |theta_v| (eq. 19, wrapped), F = sum_k a1 F1 + a2 F2 + a3 F3 (eqs. 20-21).
 A window whose FIM is singular or ill-conditioned (a straight USV track, say) scores
 F1 = `unobservable_f1`, a large finite penalty and also the cap on any window's F1 (a barely
-observable window cannot cost more than an unobservable one): the window ending now is the same for every
-candidate, so an infinite value there would leave no plan to choose; later windows differ, and
-the penalty steers the swarm towards observable ones. A model error (coincident vehicles)
+observable window cannot cost more than an unobservable one): an infinite value would leave no
+plan to choose when every candidate's early windows are unobservable; later windows differ,
+and the penalty steers the swarm towards observable ones. A model error (coincident vehicles)
 gives an infinite cost: that particle cannot win.
 """
 
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from foa_estimator import measurement_model as mm
+from foa_planner import window_kernel as kernel
 
 
 @dataclass(frozen=True)
@@ -83,24 +86,17 @@ def tracking_terms(usv_xy, usv_course, auv_xy, auv_velocity_xy):
     return d1, d2, theta
 
 
-def _row_information(terms, tau, variance):
-    """Each FOA row's Fisher information h' h / sigma^2 with h taken w.r.t. the AUV state now
-    (h Phi(tau): tau [s] is the row's time relative to now), flattened to (..., 36)."""
-    h = terms.jacobian.copy()
-    h[..., 3:] += np.asarray(tau, dtype=float)[..., None] * h[..., :3]
-    return ((h[..., :, None] * (h / variance[..., None])[..., None, :])).reshape(h.shape[:-1] + (36,))
-
-
 class TrajectoryCost:
     """The cost of one planning problem (estimate, USV state and measured past fixed), for
     any number of candidate input sequences: `cost(inputs)` -> CostTerms.
 
     Each window's FIM is a sum of per-row informations, so every FOA row (the N-1 measured
     past ones, shared by all particles and all PSO iterations, and the M+1 planned ones per
-    particle) is evaluated once, w.r.t. the AUV state now; window k sums its N rows (one
-    matmul with a 0/1 band matrix) and is moved to its own end time by
-    J_k = Phi(-k T0)' S_k Phi(-k T0). That is the FIM `evaluate_reference` builds window by
-    window (tested equal), about N times cheaper; the CRLB uses mm.crlb_cholesky.
+    particle) is evaluated once, w.r.t. the AUV state now; window k sums its N rows and is
+    moved to its own end time by J_k = Phi(-k T0)' S_k Phi(-k T0). That is the FIM
+    `evaluate_reference` builds window by window (tested equal), about N times less work, and
+    it runs compiled (window_kernel). A particle whose geometry the FOA model cannot handle
+    (coincident vehicles) gets an infinite cost: it cannot win.
     x_hat: (6,) AUV estimate now; usv_state: [x, y, z, psi] now; past_positions/velocities:
     (>= N-1, 3) measured USV states of the steps before now, oldest first.
     """
@@ -110,29 +106,21 @@ class TrajectoryCost:
         N, T0 = cfg.window_size, cfg.step_period
         self.x_hat = np.asarray(x_hat, dtype=float)
         self.usv_state = np.asarray(usv_state, dtype=float)
-        past_p = np.asarray(past_positions, dtype=float)[len(past_positions) - (N - 1):]
-        past_v = np.asarray(past_velocities, dtype=float)[len(past_velocities) - (N - 1):]
+        past_p = np.ascontiguousarray(np.asarray(past_positions, dtype=float)[len(past_positions) - (N - 1):])
+        past_v = np.ascontiguousarray(np.asarray(past_velocities, dtype=float)[len(past_velocities) - (N - 1):])
+        if past_p.shape != (N - 1, 3) or past_v.shape != (N - 1, 3):
+            raise ValueError(f"the cost needs the last {N - 1} USV positions and velocities")
         K = cfg.horizon + 1
-        self.tau = np.arange(-(N - 1), K) * T0                                       # row times vs now [s]
-        auv = mm.window_states(self.x_hat, self.tau)                                 # (N-1+K, 6)
-        self.x_k = auv[N - 1:]                                                       # AUV at steps 0..M
-        self.extra_variance = (cfg.carrier_frequency / cfg.sound_speed) ** 2 * cfg.usv_velocity_std ** 2
-        self.error = None
-        try:
-            past = mm.foa_terms(auv[:N - 1, :3], auv[:N - 1, 3:], past_p, past_v, cfg.carrier_frequency,
-                                cfg.sound_speed)
-            self.past_rows = _row_information(past, self.tau[:N - 1], self._variance(past.distance))
-        except mm.MeasurementModelError as exc:
-            self.error = exc    # an undefined past geometry: every candidate's F1 is infinite
-        rows = np.arange(N - 1 + K)[None, :]
-        steps = np.arange(K)[:, None]
-        self.band = ((steps <= rows) & (rows <= steps + N - 1)).astype(float)        # (K, N-1+K)
-        self.to_end = mm.transition(-np.arange(K) * T0)                              # (K, 6, 6)
-        self.to_end_t = np.ascontiguousarray(np.swapaxes(self.to_end, -1, -2))
-
-    def _variance(self, distance):
-        return (mm.foa_noise_variance(np.maximum(distance, mm.MIN_DISTANCE * 10), self.config.carrier_frequency)
-                + self.extra_variance)
+        tau = np.arange(-(N - 1), K) * T0                                            # row times vs now [s]
+        auv = mm.window_states(self.x_hat, tau)                                      # (N-1+K, 6)
+        self.x_k = np.ascontiguousarray(auv[N - 1:])                                 # AUV at steps 0..M
+        self._noise = np.array([mm.DEFAULT_K_E_DB, mm.DEFAULT_PATH_LOSS_EXPONENT, mm.DEFAULT_REFERENCE_DISTANCE,
+                                float(mm.thorp_absorption_db_per_km(cfg.carrier_frequency))])
+        self._extra = (cfg.carrier_frequency / cfg.sound_speed) ** 2 * cfg.usv_velocity_std ** 2
+        self.past_rows, self.past_ok = kernel.rows_information(
+            np.ascontiguousarray(auv[:N - 1]), past_p, past_v, np.ascontiguousarray(tau[:N - 1]),
+            cfg.carrier_frequency, cfg.sound_speed, self._noise, self._extra, mm.MIN_DISTANCE,
+            mm.MIN_DENOMINATOR_FRACTION)
 
     def __call__(self, inputs) -> CostTerms:
         cfg = self.config
@@ -140,28 +128,19 @@ class TrajectoryCost:
         P, K = inputs.shape[0], inputs.shape[1]      # K = M + 1
         if K != cfg.horizon + 1:
             raise ValueError(f"inputs must have {cfg.horizon + 1} steps, got {K}")
-        N = cfg.window_size
         states = predict_usv(self.usv_state, inputs, cfg.step_period)[:, :K]            # (P, K, 4)
         speed = inputs[..., 0]
         v_plan = np.stack([speed * np.cos(states[..., 3]), speed * np.sin(states[..., 3]), np.zeros((P, K))],
                           axis=-1)                                                   # (P, K, 3)
         x_k = self.x_k
-        f1 = np.full((P, K), np.inf)
-        if self.error is None:
-            try:
-                plan = mm.foa_terms(x_k[None, :, :3], x_k[None, :, 3:], states[..., :3], v_plan,
-                                    cfg.carrier_frequency, cfg.sound_speed)
-                rows = np.concatenate([np.broadcast_to(self.past_rows, (P, N - 1, 36)),
-                                       _row_information(plan, self.tau[N - 1:], self._variance(plan.distance))],
-                                      axis=1)
-                summed = (self.band @ rows).reshape(P, K, 6, 6)                      # w.r.t. the state now
-                info = self.to_end_t @ summed @ self.to_end
-                info[..., 2, 2] += 1.0 / cfg.depth_std ** 2                          # depth report at the window's end
-                bound, _ = mm.crlb_cholesky(info)
-                f1 = np.sum(np.sqrt(bound[..., :3]), axis=-1)
-                f1 = np.minimum(np.where(np.isfinite(f1), f1, cfg.unobservable_f1), cfg.unobservable_f1)
-            except mm.MeasurementModelError:
-                pass    # an undefined geometry (e.g. coincident vehicles) leaves F1 infinite
+        if self.past_ok:
+            f1 = kernel.f1_windows(self.past_rows, np.ascontiguousarray(states[..., :3]), v_plan, x_k,
+                                   cfg.step_period, cfg.window_size, cfg.carrier_frequency, cfg.sound_speed,
+                                   self._noise, self._extra, 1.0 / cfg.depth_std ** 2, mm.DEFAULT_MAX_CONDITION,
+                                   cfg.unobservable_f1, mm.MIN_DISTANCE, mm.MIN_DENOMINATOR_FRACTION)
+            f1 = np.where(f1 == kernel.MODEL_ERROR, np.inf, f1)
+        else:
+            f1 = np.full((P, K), np.inf)     # an undefined past geometry: no candidate can be scored
         d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])
         return _combine(f1, d1 + d2, theta, cfg.weights)
 
