@@ -145,3 +145,20 @@ def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path):
     assert len(messages) > 20
     result = yaml.safe_load((run / "metrics.yaml").read_text())
     assert result["interrupted"] is True and result["recording"]["lost"] == {}
+
+
+def test_replaying_the_run_bag_reproduces_its_estimates(runs, tmp_path):
+    """`foa replay` of a run's bag (with the estimator parameters the bag carries) gives the
+    very estimates the closed loop published."""
+    run = runs[0] / "inproc"
+    out = _foa("replay", str(run / "bag"), "--out", str(tmp_path / "replay"), "--no-progress")
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "estimator parameters from the bag's run config" in out.stdout
+    original = [(t, m) for topic, t, m in bag_messages(run / "bag") if topic == "/auv/estimate"]
+    replayed = [(t, m) for topic, t, m in bag_messages(tmp_path / "replay" / "estimates") if topic == "/auv/estimate"]
+    assert len(original) == len(replayed) > 0
+    for (ta, a), (tb, b) in zip(original, replayed):
+        assert ta == tb
+        assert (a.position.x, a.position.y, a.position.z, a.velocity.x) == (b.position.x, b.position.y, b.position.z,
+                                                                             b.velocity.x)
+        assert list(a.covariance) == list(b.covariance)

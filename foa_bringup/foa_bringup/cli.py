@@ -36,19 +36,44 @@ def _add_ros_options(parser):
                         help="topic remapping, as with --ros-args -r; repeatable")
 
 
+def _bag_estimator_args(bag) -> list:
+    """-p arguments for the estimator parameters of the `foa run` that recorded `bag` (from
+    its custom data), so that a replay reproduces the run's estimates; [] for other bags."""
+    import yaml
+
+    from foa_bringup import runconfig
+    from foa_bringup.bags import bag_custom_data
+    from foa_bringup.graph import _ros_args as node_ros_args
+
+    text = bag_custom_data(bag).get("foa_run_config") if os.path.isdir(bag) else None
+    if not text:
+        return []
+    params = runconfig.node_parameters(yaml.safe_load(text))["estimator"]
+    for wiring in ("lockstep", "lockstep_upstream", "step_period"):
+        params.pop(wiring, None)
+    return node_ros_args(params)[1:]
+
+
 def cmd_replay(args) -> int:
     from foa_bringup.replay import ReplayError, play_at_rate, replay
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ros_args = _ros_args(args)
+    if not args.no_bag_params:
+        from_bag = _bag_estimator_args(args.bag)
+        if from_bag:
+            print("estimator parameters from the bag's run config: "
+                  + " ".join(from_bag[i + 1] for i in range(0, len(from_bag), 2)))
+            ros_args = from_bag + ros_args     # the user's -p come after, so they win
     try:
         if args.rate is not None:
-            played = play_at_rate(args.bag, args.rate, _ros_args(args))
+            played = play_at_rate(args.bag, args.rate, ros_args)
             print(f"played {played} messages at {args.rate}x real time")
             return 0
         if not args.out:
             print("foa replay: --out DIR is required (unless --rate is given)", file=sys.stderr)
             return 2
-        result = replay(args.bag, args.out, _ros_args(args), progress=not args.no_progress)
+        result = replay(args.bag, args.out, ros_args, progress=not args.no_progress)
     except ReplayError as exc:
         print(f"foa replay: {exc}", file=sys.stderr)
         return 1
@@ -253,6 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", metavar="DIR", help="output folder (created; must not hold estimates/ yet)")
     rep.add_argument("--rate", type=float, metavar="R", help="play at R x real time instead of lockstep")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep.add_argument("--no-bag-params", action="store_true",
+                     help="ignore the estimator parameters a foa run bag carries (default: use them)")
     _add_ros_options(rep)
     rep.set_defaults(func=cmd_replay)
 
