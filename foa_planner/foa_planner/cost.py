@@ -128,21 +128,17 @@ class TrajectoryCost:
         P, K = inputs.shape[0], inputs.shape[1]      # K = M + 1
         if K != cfg.horizon + 1:
             raise ValueError(f"inputs must have {cfg.horizon + 1} steps, got {K}")
-        states = predict_usv(self.usv_state, inputs, cfg.step_period)[:, :K]            # (P, K, 4)
-        speed = inputs[..., 0]
-        v_plan = np.stack([speed * np.cos(states[..., 3]), speed * np.sin(states[..., 3]), np.zeros((P, K))],
-                          axis=-1)                                                   # (P, K, 3)
-        x_k = self.x_k
-        if self.past_ok:
-            f1 = kernel.f1_windows(self.past_rows, np.ascontiguousarray(states[..., :3]), v_plan, x_k,
-                                   cfg.step_period, cfg.window_size, cfg.carrier_frequency, cfg.sound_speed,
-                                   self._noise, self._extra, 1.0 / cfg.depth_std ** 2, mm.DEFAULT_MAX_CONDITION,
-                                   cfg.unobservable_f1, mm.MIN_DISTANCE, mm.MIN_DENOMINATOR_FRACTION)
-            f1 = np.where(f1 == kernel.MODEL_ERROR, np.inf, f1)
-        else:
-            f1 = np.full((P, K), np.inf)     # an undefined past geometry: no candidate can be scored
-        d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], x_k[None, :, :2], x_k[None, :, 3:5])
-        return _combine(f1, d1 + d2, theta, cfg.weights)
+        if not self.past_ok:      # an undefined past geometry: no candidate can be scored
+            states = predict_usv(self.usv_state, inputs, cfg.step_period)[:, :K]
+            d1, d2, theta = tracking_terms(states[..., :2], states[..., 3], self.x_k[None, :, :2],
+                                           self.x_k[None, :, 3:5])
+            return _combine(np.full((P, K), np.inf), d1 + d2, theta, cfg.weights)
+        terms = kernel.trajectory_terms(
+            np.ascontiguousarray(inputs), self.usv_state, self.x_k, self.past_rows, cfg.step_period,
+            cfg.window_size, cfg.carrier_frequency, cfg.sound_speed, self._noise, self._extra,
+            1.0 / cfg.depth_std ** 2, mm.DEFAULT_MAX_CONDITION, cfg.unobservable_f1, mm.MIN_DISTANCE,
+            mm.MIN_DENOMINATOR_FRACTION)
+        return _combine(terms[..., 0], terms[..., 1], terms[..., 2], cfg.weights)
 
 
 def _combine(f1, f2, theta, weights):

@@ -178,3 +178,51 @@ def rows_information(auv, usv_p, usv_v, tau, f0, c0, noise, extra_variance, min_
                                    min_distance, min_denominator_fraction, rows[r]):
             return rows, False
     return rows, True
+
+
+@njit(cache=True)
+def trajectory_terms(inputs, usv_state, auv_k, past_rows, step_period, window, f0, c0, noise, extra_variance,
+                     depth_information, max_condition, unobservable_f1, min_distance, min_denominator_fraction):
+    """(P, K, 3): F1, F2 = d1 + d2 and F3 = |theta_v| of every step of every candidate.
+
+    The USV is predicted by eq. 22 (cost.predict_usv), the tracking terms are those of
+    cost.tracking_terms, F1 that of f1_windows (+inf for a particle with an undefined
+    geometry); compiled together so that one swarm evaluation is one call."""
+    P, K = inputs.shape[0], inputs.shape[1]
+    usv_p = np.empty((P, K, 3))
+    usv_v = np.empty((P, K, 3))
+    terms = np.empty((P, K, 3))
+    two_pi = 2.0 * math.pi
+    for p in range(P):
+        x, y, psi = usv_state[0], usv_state[1], usv_state[3]
+        for k in range(K):
+            v = inputs[p, k, 0]
+            c, s = math.cos(psi), math.sin(psi)
+            usv_p[p, k, 0] = x
+            usv_p[p, k, 1] = y
+            usv_p[p, k, 2] = usv_state[2]
+            usv_v[p, k, 0] = v * c
+            usv_v[p, k, 1] = v * s
+            usv_v[p, k, 2] = 0.0
+            # Tracking terms at step k (eqs. 18-19).
+            rx, ry = x - auv_k[k, 0], y - auv_k[k, 1]
+            d1 = math.sqrt(rx * rx + ry * ry)
+            vx, vy = auv_k[k, 3], auv_k[k, 4]
+            speed = math.sqrt(vx * vx + vy * vy)
+            if speed > 1e-9:
+                d2 = abs(rx * (vy / speed) - ry * (vx / speed))
+            else:
+                d2 = d1
+            theta = math.atan2(vy, vx) - psi
+            theta = abs((theta + math.pi) % two_pi - math.pi)
+            terms[p, k, 1] = d1 + d2
+            terms[p, k, 2] = theta
+            x += v * c * step_period
+            y += v * s * step_period
+            psi += inputs[p, k, 1] * step_period
+    f1 = f1_windows(past_rows, usv_p, usv_v, auv_k, step_period, window, f0, c0, noise, extra_variance,
+                    depth_information, max_condition, unobservable_f1, min_distance, min_denominator_fraction)
+    for p in range(P):
+        for k in range(K):
+            terms[p, k, 0] = math.inf if f1[p, k] == MODEL_ERROR else f1[p, k]
+    return terms
