@@ -17,6 +17,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import NavSatFix
 
+from foa_bringup.graph import ros_args as _ros_args
 from foa_common.lockstep import LockstepParticipant
 from foa_common.qos import CLOCK_QOS, SENSOR_QOS
 from foa_interfaces.msg import DepthReport, FoaMeasurement
@@ -97,19 +98,6 @@ def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, estimator
     for node in [recorder, *nodes]:
         node.destroy_node()
     return recorder, nodes
-
-
-def _ros_args(params: dict):
-    args = ["--ros-args"]
-    for key, value in params.items():
-        if isinstance(value, bool):
-            text = "true" if value else "false"
-        elif isinstance(value, list):
-            text = "[" + ",".join(f"'{v}'" if isinstance(v, str) else repr(v) for v in value) + "]"
-        else:
-            text = repr(value) if not isinstance(value, str) else value
-        args += ["-p", f"{key}:={text}"]
-    return args
 
 
 def start_processes(steps, step_period=3.0, auv=None, usv=None, participants=("auv_sim", "usv_sim", "test_recorder")):

@@ -43,7 +43,7 @@ def _bag_estimator_args(bag) -> list:
 
     from foa_bringup import runconfig
     from foa_bringup.bags import bag_custom_data
-    from foa_bringup.graph import _ros_args as node_ros_args
+    from foa_bringup.graph import ros_args as node_ros_args
 
     text = bag_custom_data(bag).get("foa_run_config") if os.path.isdir(bag) else None
     if not text:

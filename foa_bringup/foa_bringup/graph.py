@@ -78,7 +78,8 @@ def _overrides(values: dict):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def _ros_args(values: dict):
+def ros_args(values: dict):
+    """--ros-args -p NAME:=VALUE ... for a node's parameters (as `ros2 run` takes them)."""
     args = ["--ros-args"]
     for key, value in values.items():
         if isinstance(value, bool):
@@ -97,6 +98,24 @@ def _progress(total, enabled):
     from tqdm import tqdm
 
     return tqdm(total=total, unit="step", desc="foa run", leave=False)
+
+
+def _finish(outcome: RunOutcome, recorder, nodes, context) -> None:
+    """Move what the recorder and the nodes hold into the outcome; destroy nodes and context."""
+    import rclpy
+
+    if recorder is not None:
+        outcome.messages = recorder.messages
+        outcome.steps_done = recorder.lockstep.steps_done
+        outcome.lost = dict(recorder.lost)
+        outcome.received = dict(recorder.received)
+    for node in nodes:
+        counters = getattr(node, "counters", None)
+        if isinstance(counters, dict):
+            outcome.counters[node.get_name()] = dict(counters)
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    context.destroy()
 
 
 def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id=None, timeout_s=60.0,
@@ -128,7 +147,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
             if domain_id is not None:
                 env["ROS_DOMAIN_ID"] = str(domain_id)
             for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:
-                children.append(subprocess.Popen([EXECUTABLES[name], *_ros_args(params[name])], env=env,
+                children.append(subprocess.Popen([EXECUTABLES[name], *ros_args(params[name])], env=env,
                                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                                  start_new_session=True))
             clock = None
@@ -175,19 +194,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
                 child.communicate()
         if executor is not None:
             executor.shutdown()
-        recorder_node = nodes[0] if nodes else None
-        if recorder_node is not None:
-            outcome.messages = recorder_node.messages
-            outcome.steps_done = recorder_node.lockstep.steps_done
-            outcome.lost = dict(recorder_node.lost)
-            outcome.received = dict(recorder_node.received)
-        for node in nodes:
-            counters = getattr(node, "counters", None)
-            if isinstance(counters, dict):
-                outcome.counters[node.get_name()] = dict(counters)
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        context.destroy()
+        _finish(outcome, nodes[0] if nodes else None, nodes, context)
     outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
     return outcome
 
@@ -225,17 +232,6 @@ def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
         if bar is not None:
             bar.close()
         outcome.wall_time = time.monotonic() - start
-        if len(nodes) == 5:
-            outcome.messages = nodes[-1].messages
-            outcome.steps_done = nodes[-1].lockstep.steps_done
-            outcome.lost = dict(nodes[-1].lost)
-            outcome.received = dict(nodes[-1].received)
-        for node in nodes:
-            counters = getattr(node, "counters", None)
-            if isinstance(counters, dict):
-                outcome.counters[node.get_name()] = dict(counters)
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        context.destroy()
+        _finish(outcome, nodes[-1] if len(nodes) == 5 else None, nodes, context)
     outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
     return outcome
