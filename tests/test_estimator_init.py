@@ -61,3 +61,19 @@ def test_bad_config_refused():
         FoaTracker(EstimatorConfig(method="kalman_magic"))
     with pytest.raises(ValueError, match="prior"):
         FoaTracker(EstimatorConfig(prior_mean=(0.0,) * 6))
+
+
+def test_initial_fit_process_noise_is_what_stepwise_prediction_accumulates():
+    """The initial covariance adds the noise of the fit's intervals carried to its newest time,
+    exactly what predicting step by step with eq. 6 accumulates (not one eq. 6 step as long as
+    the whole window, which overstates the position variance ~7x for 12 pings)."""
+    from foa_estimator import measurement_model as mm
+    from foa_estimator.estimator import accumulated_process_noise, process_noise
+
+    times = np.array([0.0, 3.0, 6.1, 9.0, 12.0, 15.2, 18.0, 21.0])
+    P = np.zeros((6, 6))
+    for a, b in zip(times[:-1], times[1:]):
+        phi = mm.transition(b - a)
+        P = phi @ P @ phi.T + process_noise(b - a, 2e-3)
+    np.testing.assert_allclose(accumulated_process_noise(times - 21.0, 2e-3), P, rtol=1e-12, atol=1e-15)
+    assert accumulated_process_noise(times, 2e-3)[0, 0] < process_noise(21.0, 2e-3)[0, 0] / 3

@@ -21,5 +21,12 @@ nodes:
     accel_noise_variance: 1.0e-6     # m^2/s^4
   usv_sim: {}
   estimator:
-    accel_noise_variance: 1.0e-6     # the filter's model of the AUV above, m^2/s^4
+    # The filter's process noise must cover the AUV's manoeuvres, not only its noise: the
+    # tightest scripted turn (case4: 2 m/s at 0.05 rad/s) is a 0.1 m/s^2 lateral acceleration,
+    # so sigma_u_a^2 = (0.1 m/s^2)^2. With the paper-like 1e-6 the filter is over-confident in
+    # every turning case (NEES in the hundreds); see docs/results.md.
+    accel_noise_variance: 1.0e-2     # m^2/s^4
+    # The initial constant-velocity fit over ~12 pings assumes the steady AUV above: with the
+    # filter's 1e-2 its velocity could wander 1 m/s over the fit and nothing would initialise.
+    init_accel_noise_variance: 1.0e-6   # m^2/s^4
   planner: {}

@@ -9,6 +9,7 @@ estimator:
     sound_speed: 1500.0  # nominal sound speed c0 [m/s] (>= 1000, <= 2000)
     sound_speed_std: 1.0  # sound speed uncertainty sigma_c [m/s] (>= 0, <= 100)
     accel_noise_variance: 0.001  # AUV acceleration noise variance the filter assumes [m^2/s^4] (> 0, <= 10)
+    init_accel_noise_variance: 0.0  # AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance) [m^2/s^4] (>= 0, <= 10)
     gate_probability: 0.9999  # NIS gate probability (chi-square, 1 dof) (>= 0.5, <= 0.999999)
     search_radius: 600.0  # initial search radius around the USV [m] (>= 10, <= 10000)
     search_grid_step: 10.0  # initial search grid step [m] (>= 0.5, <= 500)

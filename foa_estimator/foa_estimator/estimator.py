@@ -68,6 +68,10 @@ class EstimatorConfig:
     sound_speed: float = 1500.0            # c0 [m/s]
     sound_speed_std: float = 1.0           # sigma_c [m/s]
     accel_noise_variance: float = 1e-3     # estimator's sigma_u_a^2 [m^2/s^4]
+    # sigma_u_a^2 the initial constant-velocity fit allows for (None: accel_noise_variance).
+    # The fit spans ~12 pings: a velocity random walk of 1e-3 m^2/s^4 over it (0.3 m/s) leaves
+    # the position unobservable to 10 m, so the start can assume a steadier AUV than the filter.
+    init_accel_noise_variance: Optional[float] = None
     k_e_db: float = -100.0
     reference_distance: float = 1.0
     path_loss_exponent: float = 2.0
@@ -159,6 +163,19 @@ def process_noise(dt: float, accel_variance: float) -> np.ndarray:
     dt = abs(dt)
     i3 = np.eye(3)
     return accel_variance * np.block([[dt ** 4 / 4 * i3, dt ** 3 / 2 * i3], [dt ** 3 / 2 * i3, dt ** 2 * i3]])
+
+
+def accumulated_process_noise(times, accel_variance: float) -> np.ndarray:
+    """The process noise a constant-velocity fit over measurements at `times` leaves at the
+    newest time: the eq. 6 noise of every interval between consecutive measurements, carried
+    to the newest time (sum_j Phi(t_n - t_j) Q(t_j - t_j-1) Phi(t_n - t_j)'), i.e. what the
+    filter itself would accumulate predicting over the window step by step."""
+    times = np.sort(np.asarray(times, dtype=float))
+    total = np.zeros((STATE_DIM, STATE_DIM))
+    for t_prev, t_next in zip(times[:-1], times[1:]):
+        phi = mm.transition(times[-1] - t_next)
+        total += phi @ process_noise(t_next - t_prev, accel_variance) @ phi.T
+    return total
 
 
 def _make_pd(P: np.ndarray, floor: float) -> np.ndarray:
@@ -558,12 +575,17 @@ class FoaTracker:
         velocity = ratio ** 2 * np.trace(obs.usv_velocity_cov) / 3.0
         return math.sqrt(max(acoustic + velocity, cfg.min_variance))
 
-    def _wander_variance(self, obs: FoaObservation, dt: float, step: float) -> float:
+    def _init_accel_variance(self) -> float:
+        value = self.config.init_accel_noise_variance
+        return self.config.accel_noise_variance if value is None else value
+
+    def _wander_variance(self, obs: FoaObservation, dt: float, step: float, accel_variance=None) -> float:
         """FOA variance [Hz^2] from the AUV's velocity wandering (white acceleration) between
         a window measurement and the window's reference time: a window fitted with one
         constant velocity must allow for it. Discrete model of eq. 6: var(dv) = (|dt| / T0) T0^2 s^2."""
         ratio = obs.carrier_frequency / self.config.sound_speed
-        return ratio ** 2 * abs(dt) * step * self.config.accel_noise_variance
+        accel = self.config.accel_noise_variance if accel_variance is None else accel_variance
+        return ratio ** 2 * abs(dt) * step * accel
 
     def _residual_fn(self, pool, depths, now, sigma):
         f = np.array([o.frequency for o in pool])
@@ -610,7 +632,8 @@ class FoaTracker:
         now = pool[-1].time
         use_depths = [d for d in depths if pool[0].time - 30.0 <= d.time <= now + 1e-9]
         step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
-        sigma = np.array([math.sqrt(self._approx_sigma(o) ** 2 + self._wander_variance(o, o.time - now, step))
+        sigma = np.array([math.sqrt(self._approx_sigma(o) ** 2
+                                    + self._wander_variance(o, o.time - now, step, self._init_accel_variance()))
                           for o in pool])
         residuals, f, f0, p_s, v_s, dt = self._residual_fn(pool, use_depths, now, sigma)
         centre = p_s[:, :2].mean(axis=0)
@@ -678,7 +701,8 @@ class FoaTracker:
                 continue
             # Refine again with each FOA's variance evaluated at this solution.
             exact = np.array([math.sqrt(self._foa_variance(o, mm.transition(o.time - now) @ sol.x)
-                                        + self._wander_variance(o, o.time - now, step)) for o in pool])
+                                        + self._wander_variance(o, o.time - now, step, self._init_accel_variance()))
+                              for o in pool])
             fine, *_ = self._residual_fn(pool, use_depths, now, exact)
             try:
                 sol = least_squares(fine, sol.x, jac=fine.jacobian, method="lm", xtol=1e-12, ftol=1e-12,
@@ -706,8 +730,8 @@ class FoaTracker:
             else:
                 P = np.linalg.inv(info)
                 # The window was fitted with a constant-velocity model: add the process noise it
-                # accumulates over the window span, so the start is not over-confident.
-                P = _make_pd(P + process_noise(dt[-1] - dt[0], cfg.accel_noise_variance), cfg.min_variance)
+                # accumulates over the window, step by step, so the start is not over-confident.
+                P = _make_pd(P + accumulated_process_noise(dt, self._init_accel_variance()), cfg.min_variance)
             hypotheses.append(Hypothesis(x, P))
         if len(hypotheses) > 1:
             self.counters["init_ambiguous"] += 1

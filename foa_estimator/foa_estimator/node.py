@@ -41,6 +41,7 @@ PARAMS = (
     Param("sound_speed", 1500.0, "nominal sound speed c0", "m/s", low=1000.0, high=2000.0),
     Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c", "m/s", low=0.0, high=100.0),
     Param("accel_noise_variance", 1e-3, "AUV acceleration noise variance the filter assumes", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True),
+    Param("init_accel_noise_variance", 0.0, "AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance)", "m^2/s^4", low=0.0, high=10.0),
     Param("gate_probability", 0.9999, "NIS gate probability (chi-square, 1 dof)", "", low=0.5, high=0.999999),
     Param("search_radius", 600.0, "initial search radius around the USV", "m", low=10.0, high=10000.0),
     Param("search_grid_step", 10.0, "initial search grid step", "m", low=0.5, high=500.0),
@@ -76,6 +77,7 @@ def config_from_params(p) -> EstimatorConfig:
         prior = tuple(p["prior_mean"]), tuple(p["prior_covariance"])
     config = EstimatorConfig(method=p["method"], window_size=p["window_size"], sound_speed=p["sound_speed"],
                              sound_speed_std=p["sound_speed_std"], accel_noise_variance=p["accel_noise_variance"],
+                             init_accel_noise_variance=p["init_accel_noise_variance"] or None,
                              gate_probability=p["gate_probability"], search_radius=p["search_radius"],
                              search_grid_step=p["search_grid_step"], init_max_position_std=p["init_max_position_std"],
                              prior_mean=prior[0], prior_covariance=prior[1])
