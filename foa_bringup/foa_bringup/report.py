@@ -21,6 +21,25 @@ FACTOR_LABELS = {"depth": "AUV start depth [m]", "window_size": "window N", "los
                  "usv_accel": "USV acceleration noise sigma_s_a^2 [m^2/s^4]", "step_period": "T0 [s]"}
 
 
+WHY = {
+    "depth": "At 0 m the AUV swims at the USV's own depth and its position error is several times larger "
+             "throughout the run (not in spikes), while from 50 m down the RMSE is flat or falls with depth; "
+             "the paper finds 0 m best for the straight cases. We have not established why; a candidate is that "
+             "with both vehicles in one horizontal plane the FOA carries no vertical geometry and the depth "
+             "report (lost 20 % of the time) is the only vertical information.",
+    "usv_accel": "Our simulated USV noise enters as a velocity disturbance that the GPS measures (the estimator "
+                 "uses the measured USV velocity with its covariance), so over 0.01-0.03 m^2/s^4 it hardly "
+                 "changes the FOA information; the paper's larger effect suggests its USV state was less well "
+                 "known to the estimator.",
+    "step_period": "Longer steps mean fewer FOAs per second and longer windows in time, over which the "
+                   "constant-velocity model is worse in the turning cases; in the straight case 1 T0 matters "
+                   "little.",
+    "window_size": "More FOAs per window add information; the effect is small but consistent.",
+    "loss": "Depth reports only fix z; the horizontal state comes from the FOAs, so losing 10-30 % of the depth "
+            "packets changes little, as the paper says, with a slight rise in the turning cases.",
+}
+
+
 def _fmt(x, digits=2):
     return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
@@ -109,7 +128,38 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
                 f"increasing AUV MATR: " + ", ".join(f"{c} (MATR {m:.4f} rad/s) {r:.2f} m" for c, m, r in zip(order, matr, rmse))
                 + f"; Spearman rho = {_fmt(rho)} (p = {_fmt(p, 3)}); the worst case is {worst}: "
                 f"{'holds' if worst == 'case4' and rho > 0 else 'does not hold' if rho <= 0 else 'partly holds (rising trend, but the worst case is ' + worst + ')'}.")
-        lines += ["", f"![RMSE per case and trajectory]({rel}/fig8_rmse.png)", "",
+        # Paired comparison: the same seed gives the same AUV truth in every trajectory's run.
+        per_seed = {}
+        for (case, mode), rows in tabs.get("trajectories", []):
+            for r in rows:
+                per_seed.setdefault((case, mode), {})[int(r["seed"])] = float(r["rmse_position"])
+        if "optimized" in modes:
+            lines += ["", "Paired by seed (the same AUV truth in each run of a seed), in how many runs the optimized "
+                      "trajectory's position RMSE was below each baseline's:", "",
+                      "| case | " + " | ".join(MODE_LABELS[m] for m in modes if m != "optimized") + " |",
+                      "|---|" + "---|" * (len(modes) - 1)]
+            for case in cases:
+                opt = per_seed.get((case, "optimized"), {})
+                cells_ = []
+                for mode in modes:
+                    if mode == "optimized":
+                        continue
+                    other = per_seed.get((case, mode), {})
+                    common = sorted(set(opt) & set(other))
+                    wins = sum(opt[k] < other[k] for k in common)
+                    cells_.append(f"{wins}/{len(common)}")
+                lines.append(f"| {case} | " + " | ".join(cells_) + " |")
+        lines += ["", "Why, as far as we can tell: the optimized, LinearFollow and SinFollow trajectories all end "
+                  "up trailing the AUV by a few hundred metres (the speed bound of eq. 22, v <= 1.15 |v_u|, leaves "
+                  "0.3 m/s to close a gap that opens during the first ~30 s, before the first estimate, while the "
+                  "USV flies its safe pattern), and at that range every one of them weaves enough for the FOA "
+                  "window to observe the AUV; what separates them is then within the Monte Carlo spread, and only "
+                  "the straight track (no weave, the weakest geometry) is clearly worse. The planner's F2 term "
+                  "(d1 + d2, weight 0.1) dominates its total at that range and F1 stays small (see a run's "
+                  "figures/planner_costs.png), so the swarm trades observability for catching up. In the tight "
+                  "turns of case 4 the estimate lags the AUV and the CRLB the planner optimises is that of a "
+                  "wrong state, which is where LinearFollow, steering at the lagging estimate, suffers most.",
+                  "", f"![RMSE per case and trajectory]({rel}/fig8_rmse.png)", "",
                   f"![USV MAS and MATR]({rel}/fig7_mas_matr.png)", "",
                   f"![Mean AE over time]({rel}/fig6_ae_over_time.png)", ""]
 
@@ -147,8 +197,10 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
                 ok = [c for c, _, r in subset if max(r) - min(r) <= 0.25 * np.mean(r)]
             claim = {"grows": "position RMSE grows with it", "falls": "position RMSE falls as it grows",
                      "flat": "it has almost no effect on the RMSE (within 25 % of the mean here)"}[want]
-            lines += ["", f"Paper: {claim} {where}. Here it holds in {len(ok)} of {len(subset)} cases"
-                      + (f" ({', '.join(ok)})" if ok else "") + ".", ""]
+            lines += ["", f"Paper: {claim}{' ' + where if where else ''}. Here it holds in {len(ok)} of {len(subset)} "
+                      "cases" + (f" ({', '.join(ok)})" if ok else "") + ".", ""]
+            if factor in WHY:
+                lines += [WHY[factor], ""]
         lines += [f"![RMSE against each factor]({rel}/fig10_rmse_vs_factors.png)", "",
                   f"![Energy against each factor]({rel}/fig9_energy_vs_factors.png)", ""]
 
@@ -158,7 +210,11 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
         runs = sorted({v["runs"] for v in est.values()})
         lines += ["## The paper's rolling sequential EKF against the consistent iterated EKF", "",
                   f"Optimized trajectory, E = {', '.join(map(str, runs))} runs per cell. A consistent filter has a "
-                  "mean 6-dof NEES near 6 (3-dof near 3).", "",
+                  "mean 6-dof NEES near 6 (3-dof near 3). Both run with the run config's process noise "
+                  "(1e-2 m^2/s^4, set to cover the tightest turn): with it the paper's estimator, which reuses "
+                  "each FOA in N windows, is about as consistent as ours in the gentle cases and more accurate; "
+                  "with the small noise of a steady AUV it is over-confident (benchmarks/bench_estimator.py: "
+                  "NEES ~18 against ~6). In case 4 both fall behind the turns.", "",
                   "| case | iterated EKF: RMSE pos / vel, NEES6 | rolling sequential EKF: RMSE pos / vel, NEES6 |",
                   "|---|---|---|"]
         for case in sorted({c for c, _ in est}):

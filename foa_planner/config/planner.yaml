@@ -16,6 +16,7 @@ planner:
     min_reference_speed: 1.0  # floor of v_bar = 1.15 |v_u_xy| [m/s] (> 0, <= 20)
     safe_speed: 1.5  # safe pattern speed [m/s] (>= 0, <= 20)
     safe_turn_rate: 0.05  # safe pattern turn rate (a slow circle) [rad/s] (>= -2, <= 2)
+    command_latency_steps: 1  # steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once (>= 0, <= 1)
     stale_timeout: 10.0  # an estimate older than this (vs. the newest GPS fix) is stale [s] (> 0, <= 1000000)
     carrier_frequency: 10000.0  # ping carrier f0 in the FIM [Hz] (> 0, <= 1000000)
     usv_velocity_std: 0.0  # GPS velocity noise in the FIM (0: acoustic noise only, as the paper) [m/s] (>= 0, <= 10)

@@ -45,6 +45,7 @@ PARAMS = (
     Param("min_reference_speed", 1.0, "floor of v_bar = 1.15 |v_u_xy|", "m/s", low=0.0, high=20.0, low_exclusive=True),
     Param("safe_speed", 1.5, "safe pattern speed", "m/s", low=0.0, high=20.0),
     Param("safe_turn_rate", 0.05, "safe pattern turn rate (a slow circle)", "rad/s", low=-2.0, high=2.0),
+    Param("command_latency_steps", 1, "steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once", "", low=0, high=1),
     Param("stale_timeout", 10.0, "an estimate older than this (vs. the newest GPS fix) is stale", "s", low=0.0, high=1e6, low_exclusive=True),
     Param("carrier_frequency", 10000.0, "ping carrier f0 in the FIM", "Hz", low=0.0, high=1e6, low_exclusive=True),
     Param("usv_velocity_std", 0.0, "GPS velocity noise in the FIM (0: acoustic noise only, as the paper)", "m/s", low=0.0, high=10.0),
@@ -68,7 +69,7 @@ class PlannerNode(Node):
         config = PlannerConfig(
             mode=p["mode"], seed=p["seed"], max_turn_rate=p["max_turn_rate"],
             min_reference_speed=p["min_reference_speed"], safe_speed=p["safe_speed"],
-            safe_turn_rate=p["safe_turn_rate"],
+            safe_turn_rate=p["safe_turn_rate"], command_latency_steps=p["command_latency_steps"],
             cost=CostConfig(horizon=p["horizon"], window_size=p["window_size"], step_period=p["step_period"],
                             weights=tuple(p["weights"]), carrier_frequency=p["carrier_frequency"],
                             usv_velocity_std=p["usv_velocity_std"]),
@@ -159,7 +160,7 @@ class PlannerNode(Node):
         else:
             est = self.estimate
             x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
-            plan = self.planner.step(x_hat, usv_state, past_p, past_v, self._fix[0])
+            plan = self.planner.step(x_hat, usv_state, past_p, past_v, self._fix[0], usv_velocity=self._velocity)
         self._past_p.append(self._fix[1].copy())
         self._past_v.append(self._velocity.copy())
         del self._past_p[:-window], self._past_v[:-window]

@@ -43,6 +43,12 @@ class PlannerConfig:
     safe_speed: float = 1.5               # [m/s]
     safe_turn_rate: float = 0.05          # [rad/s]
     seed: int = 0
+    # Steps between a plan and its first input taking effect: 1 in the lockstep simulation
+    # (usv_sim applies the command of step k-1 during step k), 0 on a vehicle that acts at
+    # once. With 1 the planner first moves the USV one step on the command in force (and the
+    # AUV estimate with it) and plans from there; a plan from "now" would be one step stale,
+    # and a heading controller that ignores it overshoots every turn.
+    command_latency_steps: int = 0
 
     def validate(self):
         if self.mode not in MODES:
@@ -52,6 +58,8 @@ class PlannerConfig:
             raise ValueError("turn rate, speed factor and speeds must be positive, lower_speed_fraction in (0, 1]")
         if len(self.sin_amplitudes) != 3 or len(self.sin_periods) != 3 or min(self.sin_periods) <= 0:
             raise ValueError("three sin_follow amplitudes and positive periods are needed")
+        if self.command_latency_steps not in (0, 1):
+            raise ValueError(f"command_latency_steps must be 0 or 1, got {self.command_latency_steps}")
 
 
 @dataclass
@@ -77,6 +85,7 @@ class Planner:
         self.config = config
         self._rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0x504C414E]))
         self._previous: Optional[np.ndarray] = None
+        self._in_force: Optional[tuple] = None     # the last command issued (speed, turn rate)
 
     def reference_speed(self, x_hat) -> float:
         return max(self.config.speed_factor * math.hypot(x_hat[3], x_hat[4]), self.config.min_reference_speed)
@@ -84,16 +93,38 @@ class Planner:
     def safe(self, usv_state, reason: str) -> Plan:
         self._previous = None
         cfg = self.config
+        self._in_force = (cfg.safe_speed, cfg.safe_turn_rate)
         inputs = np.tile([cfg.safe_speed, cfg.safe_turn_rate], (cfg.cost.horizon + 1, 1))
         path = predict_usv(np.asarray(usv_state, dtype=float), inputs, cfg.cost.step_period)[:, :3]
         return Plan(cfg.safe_speed, cfg.safe_turn_rate, SAFE, reason, inputs=inputs, path=path)
 
-    def step(self, x_hat, usv_state, past_positions, past_velocities, now: float) -> Plan:
+    def _ahead(self, x_hat, usv_state, past_positions, past_velocities, usv_velocity, now):
+        """The problem one step on: the USV moved by the command in force, the AUV estimate
+        propagated, the current USV state appended to the measured past."""
+        T0 = self.config.cost.step_period
+        speed, turn = self._in_force
+        psi = usv_state[3]
+        velocity = (np.asarray(usv_velocity, dtype=float) if usv_velocity is not None
+                    else np.array([speed * math.cos(psi), speed * math.sin(psi), 0.0]))
+        ahead = np.array([usv_state[0] + speed * math.cos(psi) * T0, usv_state[1] + speed * math.sin(psi) * T0,
+                          usv_state[2], psi + turn * T0])
+        past_p = np.concatenate([np.asarray(past_positions, dtype=float)[1:], usv_state[None, :3]])
+        past_v = np.concatenate([np.asarray(past_velocities, dtype=float)[1:], velocity[None, :]])
+        x_ahead = x_hat.copy()
+        x_ahead[:3] += T0 * x_hat[3:]
+        return x_ahead, ahead, past_p, past_v, now + T0
+
+    def step(self, x_hat, usv_state, past_positions, past_velocities, now: float, usv_velocity=None) -> Plan:
+        """The command to issue now. usv_velocity: the measured USV velocity now (enu), used
+        for the one-step look-ahead (default: the command in force)."""
         x_hat = np.asarray(x_hat, dtype=float)
         usv_state = np.asarray(usv_state, dtype=float)
         if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
             return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
         cfg = self.config
+        if cfg.command_latency_steps and self._in_force is not None:
+            x_hat, usv_state, past_positions, past_velocities, now = self._ahead(
+                x_hat, usv_state, past_positions, past_velocities, usv_velocity, now)
         K = cfg.cost.horizon + 1
         v_bar = self.reference_speed(x_hat)
         started = time.perf_counter()
@@ -124,6 +155,7 @@ class Planner:
         path = predict_usv(usv_state, inputs, cfg.cost.step_period)[:, :3]
         speed = float(np.clip(inputs[0, 0], 0.0, None))
         turn = float(np.clip(inputs[0, 1], -cfg.max_turn_rate, cfg.max_turn_rate))
+        self._in_force = (speed, turn)
         return Plan(speed, turn, cfg.mode, "", float(terms.f1[0]), float(terms.f2[0]), float(terms.f3[0]),
                     float(terms.total[0]), solve_time, iterations, evaluations, inputs, path)
 
