@@ -36,7 +36,7 @@ WHY = {
                    "little.",
     "window_size": "More FOAs per window add information; the effect is small but consistent.",
     "loss": "Depth reports only fix z; the horizontal state comes from the FOAs, so losing 10-30 % of the depth "
-            "packets changes little, as the paper says, with a slight rise in the turning cases.",
+            "packets changes little, as the paper says.",
 }
 
 
@@ -150,15 +150,19 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
                     cells_.append(f"{wins}/{len(common)}")
                 lines.append(f"| {case} | " + " | ".join(cells_) + " |")
         lines += ["", "Why, as far as we can tell: the optimized, LinearFollow and SinFollow trajectories all end "
-                  "up trailing the AUV by a few hundred metres (the speed bound of eq. 22, v <= 1.15 |v_u|, leaves "
+                  "up trailing the AUV by about 200-350 m (the speed bound of eq. 22, v <= 1.15 |v_u|, leaves "
                   "0.3 m/s to close a gap that opens during the first ~30 s, before the first estimate, while the "
-                  "USV flies its safe pattern), and at that range every one of them weaves enough for the FOA "
-                  "window to observe the AUV; what separates them is then within the Monte Carlo spread, and only "
-                  "the straight track (no weave, the weakest geometry) is clearly worse. The planner's F2 term "
-                  "(d1 + d2, weight 0.1) dominates its total at that range and F1 stays small (see a run's "
-                  "figures/planner_costs.png), so the swarm trades observability for catching up. In the tight "
-                  "turns of case 4 the estimate lags the AUV and the CRLB the planner optimises is that of a "
-                  "wrong state, which is where LinearFollow, steering at the lagging estimate, suffers most.",
+                  "USV flies its safe pattern), and at that range each of them turns enough for the FOA window to "
+                  "observe the AUV: the USV's own heading noise (eq. 3 with sigma_s_a^2 = 0.02 m^2/s^4) keeps "
+                  "every follower turning at ~0.1 rad/s, so the followers are not the poorly observable straight "
+                  "lines the paper's LinearFollow may have been. What separates them is then small next to the "
+                  "run-to-run spread (see the paired counts), and only the straight track (the weakest geometry) "
+                  "is clearly worse. The planner's F2 term (d1 + d2, weight 0.1) dominates its total at that "
+                  "range while F1 stays small (a run's figures/planner_costs.png), so the swarm trades "
+                  "observability for catching up. In the tight turns of case 4 the estimate lags the AUV, every "
+                  "trajectory has errors of tens of metres and the NEES test flags every run, so the ordering "
+                  "there says little; the divergence fractions count runs whose 6-dof NEES stayed above its "
+                  "99.9 % bound for 5 estimates in a row, or whose final error exceeded 50 m.",
                   "", f"![RMSE per case and trajectory]({rel}/fig8_rmse.png)", "",
                   f"![USV MAS and MATR]({rel}/fig7_mas_matr.png)", "",
                   f"![Mean AE over time]({rel}/fig6_ae_over_time.png)", ""]
@@ -223,6 +227,16 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
                 f"{_fmt(v['rmse_position'])} m / {_fmt(v['rmse_velocity'], 3)} m/s, {_fmt(v['mean_nees6'])}"
                 if v else "-" for v in cells_) + " |")
         lines.append("")
+    timing = sweep_dir / "timing.csv"
+    if timing.exists():
+        import csv
+
+        with open(timing, newline="") as fh:
+            walls = [float(r["wall_time_s"]) for r in csv.DictReader(fh)]
+        lines += ["## Cost of the study", "",
+                  f"{len(walls)} runs, {sum(walls):.0f} s of run time in all (median {np.median(walls):.2f} s a run, "
+                  "from timing.csv); with `--workers 2` on this 2-core machine the sweep's wall time is about half "
+                  "of that.", ""]
     if bench_lines:
         lines += ["## Timing", ""] + [f"- {b}" for b in bench_lines] + [""]
     text = "\n".join(lines) + "\n"
