@@ -192,7 +192,7 @@ class BagWriter:
                 text, _ = self.store.generate_msgdef(msgtype, ros_version=2)
                 self._schemas[msgtype] = self._writer.register_schema(msgtype, "ros2msg", text.encode())
             self._channels[topic] = self._writer.register_channel(
-                topic, "cdr", self._schemas[msgtype], {"offered_qos_profiles": ""})
+                topic, "cdr", self._schemas[msgtype], {"offered_qos_profiles": "[]"})
             self.topics[topic] = msgtype
             self.counts[topic] = 0
         time_ns = int(time_ns)
@@ -211,11 +211,15 @@ class BagWriter:
         self._writer.finish()
         self._stream.close()
         write_metadata_yaml(self.path, [self.file_name], self.topics, self.counts, self._first_ns or 0,
-                            self._last_ns or 0, self.custom_data)
+                            self._last_ns or 0, self.custom_data,
+                            {t: self.store.hash_rihs01(m) for t, m in self.topics.items()})
 
 
-def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, last_ns: int, custom_data: dict):
-    """rosbag2's metadata.yaml (version 9, storage mcap) for a bag folder."""
+def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, last_ns: int, custom_data: dict,
+                        type_hashes: dict | None = None):
+    """rosbag2's metadata.yaml (version 9, storage mcap) for a bag folder, as rosbag2 itself
+    writes it (QoS profiles as a list, none offered: readers use their defaults; the RIHS01
+    type hash of every topic's type)."""
     import yaml
 
     total = int(sum(counts.values()))
@@ -227,7 +231,8 @@ def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, 
         "message_count": total,
         "topics_with_message_count": [
             {"topic_metadata": {"name": topic, "type": msgtype, "serialization_format": "cdr",
-                                "offered_qos_profiles": "", "type_description_hash": ""},
+                                "offered_qos_profiles": [],
+                                "type_description_hash": (type_hashes or {}).get(topic, "")},
              "message_count": int(counts.get(topic, 0))}
             for topic, msgtype in sorted(topics.items())],
         "compression_format": "",
