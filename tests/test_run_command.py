@@ -127,7 +127,8 @@ def test_bad_input_is_refused_with_a_reason(tmp_path, args, message):
     assert message in out.stderr and "Traceback" not in out.stderr
 
 
-def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path, sig):
     run = tmp_path / "r"
     proc = subprocess.Popen(["foa", "run", "--steps", "5000", "--out", str(run), "--no-progress", "--no-figures"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -137,7 +138,7 @@ def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path):
         assert time.monotonic() < deadline, "the run never started writing its bag"
         time.sleep(0.2)
     time.sleep(1.0)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, out
     assert "interrupted" in out

@@ -1,5 +1,6 @@
-"""rosbag2 bag I/O with rosbags: a typestore that knows the project's messages, reading any
-rosbag2 bag (MCAP or sqlite3) as raw CDR, and writing MCAP bags deterministically.
+"""rosbag2 bag I/O: a rosbags typestore that knows the project's messages, reading any
+rosbag2 bag (MCAP or sqlite3) as raw CDR, writing MCAP bags deterministically (the mcap
+library writes the file, chunked with CRCs), and repairing the bag of a killed recorder.
 
 rclpy's serializer leaves CDR padding bytes uninitialised, so equal messages can serialise to
 different bytes; output bags are written through rosbags' serializer (padding zeroed), so the
@@ -13,7 +14,6 @@ from dataclasses import dataclass
 from typing import Iterator
 
 from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 INTERFACE_MESSAGES = ("FoaMeasurement", "DepthReport", "AuvStateEstimate", "PlannerStatus", "SimStepAck")

@@ -219,8 +219,13 @@ def cmd_sweep(args) -> int:
     except (ValueError, KeyError) as exc:
         print(f"foa sweep: {exc}", file=sys.stderr)
         return 2
-    result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
-                             progress=not args.no_progress, limit=args.limit)
+    try:
+        result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
+                                 progress=not args.no_progress, limit=args.limit)
+    except KeyboardInterrupt:
+        print(f"foa sweep: interrupted; {args.out}/runs.csv holds every finished run: run the same command "
+              "again to resume", file=sys.stderr)
+        return 130
     print(f"{result.done} runs done ({result.skipped} already there), {result.failed} failed; "
           f"wall {result.wall_time:.1f} s -> {args.out}")
     if result.complete:

@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 
 from foa_bringup import runconfig
-from foa_bringup.recorder import RECORDER, RecorderNode
+from foa_bringup.recorder import RecorderNode
 
 EXECUTABLES = {"sim_clock": "sim_clock_node", "auv_sim": "auv_sim_node", "usv_sim": "usv_sim_node",
                "estimator": "estimator_node", "planner": "planner_node"}
@@ -35,6 +35,27 @@ class RunOutcome:
     lost: dict = field(default_factory=dict)
     received: dict = field(default_factory=dict)
     counters: dict = field(default_factory=dict)
+
+
+class _StopRequest:
+    """SIGINT and SIGTERM set `requested` (in the main thread; elsewhere nothing changes)."""
+
+    def __init__(self):
+        import threading
+
+        self.requested = False
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame):
+        self.requested = True
+
+    def restore(self):
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
 
 
 def _node_classes():
@@ -126,6 +147,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from foa_common.clock_node import SimClockNode
 
@@ -133,7 +155,12 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     steps = runconfig.steps(cfg)
     period_ns = round(cfg["run"]["step_period"] * 1e9)
     context = Context()
-    rclpy.init(context=context, **({"domain_id": domain_id} if domain_id is not None else {}))
+    # Ctrl-C / SIGTERM only set a flag that the loop below checks between spins: the run
+    # stops at a step boundary, never inside a node's callback, and the bag is closed after.
+    # (rclpy's own handler shuts down its default context, not this one.)
+    stop = _StopRequest()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO,
+               **({"domain_id": domain_id} if domain_id is not None else {}))
     children, nodes, executor = [], [], None
     outcome = RunOutcome([], 0, 0.0, 0.0)
     bar = _progress(steps + 1, progress)
@@ -162,6 +189,9 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
         last_progress = time.monotonic()
         done = -1
         while recorder.lockstep.steps_done < steps + 1:
+            if stop.requested:
+                outcome.interrupted = True
+                break
             if clock is not None and clock.failed:
                 raise RunError(f"simulation failed: {clock.failed}")
             dead = [c for c in children if c.poll() is not None]
@@ -180,6 +210,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     except (KeyboardInterrupt, ExternalShutdownException):
         outcome.interrupted = True
     finally:
+        stop.restore()
         if bar is not None:
             bar.close()
         outcome.wall_time = time.monotonic() - start
@@ -209,8 +240,10 @@ def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
     params = runconfig.node_parameters(cfg)
     steps = runconfig.steps(cfg)
     period_ns = round(cfg["run"]["step_period"] * 1e9)
+    from rclpy.signals import SignalHandlerOptions
+
     context = Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
     bus = DirectBus()
     nodes = []
     outcome = RunOutcome([], 0, 0.0, 0.0)

@@ -80,15 +80,11 @@ class RecorderNode(Node):
             self.messages.append((topic, log_ns, obj))
 
     def _check_counts(self, step):
-        announced = {t: 0 for t in self.topics}
-        for upstream in self.upstream:
-            for topic, count in (self.lockstep._acks.get(upstream, {}).get(step) or {}).items():
-                if topic in announced:
-                    announced[topic] += count
+        announced = {t: sum(self.lockstep.announced(t, upstream, step) or 0 for upstream in self.upstream)
+                     for t in self.topics}
         for topic, count in announced.items():
             if count != self.received[topic]:
                 self.lost[topic] = count - self.received[topic]
                 self.get_logger().error(f"{topic}: {count} published by step {step}, {self.received[topic]} recorded")
             else:
                 self.lost.pop(topic, None)
-        self.announced = announced

@@ -52,7 +52,7 @@ def _trend(values, rmse):
     return float(rho), float(p)
 
 
-def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
+def build(sweep_dir, out_path, figures_dir=None) -> str:
     sweep_dir = pathlib.Path(sweep_dir)
     out_path = pathlib.Path(out_path)
     tabs = tables_of(sweep_dir)
@@ -237,8 +237,6 @@ def build(sweep_dir, out_path, figures_dir=None, bench_lines=()) -> str:
                   f"{len(walls)} runs, {sum(walls):.0f} s of run time in all (median {np.median(walls):.2f} s a run, "
                   "from timing.csv); with `--workers 2` on this 2-core machine the sweep's wall time is about half "
                   "of that.", ""]
-    if bench_lines:
-        lines += ["## Timing", ""] + [f"- {b}" for b in bench_lines] + [""]
     text = "\n".join(lines) + "\n"
     out_path.parent.mkdir(parents=True, exist_ok=True)
     out_path.write_text(text)

@@ -104,6 +104,8 @@ def run_one(task: RunTask):
 
     cfg = runconfig.apply_overrides(runconfig.load(task.config_path), list(task.overrides))
     outcome = run_direct(cfg)
+    if outcome.interrupted:     # never record a cut-short run as a result
+        raise RuntimeError(f"run {task.cell} seed {task.seed} was interrupted after {outcome.steps_done} steps")
     run_tables = tables.from_messages(outcome.messages)
     result = metrics.run_metrics(run_tables, cfg["run"]["divergence_error"]).as_dict()
     row = {"study": task.study, "cell": task.cell, "case": task.case, "mode": task.mode, "method": task.method,
@@ -216,11 +218,16 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) 
 
             with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
                 futures = {pool.submit(run_one, t): t for t in todo}
-                for future in done_first(futures):
-                    try:
-                        finished(futures[future], future.result())
-                    except Exception as exc:
-                        failure(futures[future], exc)
+                try:
+                    for future in done_first(futures):
+                        try:
+                            finished(futures[future], future.result())
+                        except Exception as exc:
+                            failure(futures[future], exc)
+                except KeyboardInterrupt:
+                    # Ctrl-C reaches the workers too (their runs end unrecorded): drop the queue.
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    raise
     finally:
         if bar is not None:
             bar.close()
