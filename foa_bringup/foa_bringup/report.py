@@ -22,8 +22,9 @@ FACTOR_LABELS = {"depth": "AUV start depth [m]", "window_size": "window N", "los
 
 
 WHY = {
-    "depth": "At 0 m the AUV swims at the USV's own depth and its position error is several times larger "
-             "throughout the run (not in spikes), while from 50 m down the RMSE is flat or falls with depth; "
+    "depth": "At 0 m the AUV swims at the USV's own depth; in the gentle cases its position error is then "
+             "several times larger, throughout the run rather than in spikes (one run of case 1 examined), "
+             "while from 50 m down the RMSE is flat or falls with depth; "
              "the paper finds 0 m best for the straight cases. We have not established why; a candidate is that "
              "with both vehicles in one horizontal plane the FOA carries no vertical geometry and the depth "
              "report (lost 20 % of the time) is the only vertical information.",
