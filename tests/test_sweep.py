@@ -53,6 +53,16 @@ def test_sweep_killed_and_resumed_equals_uninterrupted_dask_sweep(tmp_path):
     for fig in ("fig6_ae_over_time.png", "fig7_mas_matr.png", "fig8_rmse.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000
 
+    # The report states the Monte Carlo size and judges the claims from these rows.
+    page = tmp_path / "docs" / "results.md"
+    report = subprocess.run(["foa", "report", str(out), "--out", str(page)], capture_output=True, text=True,
+                            timeout=120)
+    assert report.returncode == 0, report.stderr
+    text = page.read_text()
+    assert "Monte Carlo size: E = 4 runs per cell, 2 cells." in text
+    assert "| case1 |" in text and "LinearFollow" in text and "Straight" in text
+    assert (page.parent / "figures" / "fig8_rmse.png").exists()
+
 
 def test_factor_plan_and_refusals(tmp_path):
     tasks = sweep.build_plan("factors", runs=2, cases=["case2"], factors=["step_period"], duration=30)
