@@ -13,10 +13,10 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import NavSatFix
 
+from foa_bringup.graph import overrides as _overrides
 from foa_bringup.graph import ros_args as _ros_args
 from foa_common.lockstep import LockstepParticipant
 from foa_common.qos import CLOCK_QOS, SENSOR_QOS
@@ -50,10 +50,6 @@ class Recorder(Node):
         """The received messages per topic (compared field by field: CDR padding bytes from
         rclpy's serializer are not zeroed, so byte strings can differ for equal messages)."""
         return self.messages
-
-
-def _overrides(params: dict):
-    return [Parameter(k, value=v) for k, v in params.items()]
 
 
 def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, estimator=None, timeout_s=120.0):

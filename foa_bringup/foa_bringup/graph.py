@@ -93,7 +93,8 @@ def recorded_topics(params: dict) -> dict:
     return {value(specs, node, name): cls for node, specs, names in spec for name, cls in names.items()}
 
 
-def _overrides(values: dict):
+def overrides(values: dict):
+    """rclpy parameter_overrides for a node built in this process."""
     from rclpy.parameter import Parameter
 
     return [Parameter(k, value=v) for k, v in values.items()]
@@ -179,10 +180,10 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
                                                  start_new_session=True))
             clock = None
         else:
-            clock = SimClockNode(context=context, parameter_overrides=_overrides(params["sim_clock"]))
+            clock = SimClockNode(context=context, parameter_overrides=overrides(params["sim_clock"]))
             nodes.append(clock)
             for name, cls in _node_classes().items():
-                nodes.append(cls(context=context, parameter_overrides=_overrides(params[name])))
+                nodes.append(cls(context=context, parameter_overrides=overrides(params[name])))
         executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             executor.add_node(node)
@@ -251,7 +252,7 @@ def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
     start = time.monotonic()
     try:
         for name, cls in _node_classes().items():
-            nodes.append(cls(bus=bus, context=context, parameter_overrides=_overrides(params[name])))
+            nodes.append(cls(bus=bus, context=context, parameter_overrides=overrides(params[name])))
         recorder = RecorderNode(recorded_topics(params), ["auv_sim", "usv_sim", "estimator", "planner"], period_ns,
                                 writer=writer, keep=keep, bus=bus, context=context)
         nodes.append(recorder)

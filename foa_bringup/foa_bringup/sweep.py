@@ -296,15 +296,16 @@ def finish(out, figures=True) -> list:
         _write_table(out / names[study], heads[study], groups)
         paths.append(out / names[study])
     if figures:
-        paths += draw_figures(out)
+        paths += draw_figures(out, tabs)
     return paths
 
 
-def draw_figures(out) -> list:
+def draw_figures(out, tabs=None) -> list:
+    """The sweep's figures; tabs: tables_of(out), if the caller has read them already."""
     from foa_bringup.plots import sweep_figures
 
     out = pathlib.Path(out)
-    tabs = tables_of(out)
+    tabs = tables_of(out) if tabs is None else tabs
     cells, traces, factor_cells = [], {}, {}
     for (case, mode), rows in tabs.get("trajectories", []):
         cells.append({"case": case, "mode": mode, **aggregate(rows)})

@@ -27,9 +27,10 @@ MODEL_ERROR = -1.0    # F1 marker of a particle whose geometry the FOA model can
 @njit(cache=True)
 def foa_row_information(p_u, v_u, p_s, v_s, tau, f0, c0, noise, extra_variance, min_distance,
                         min_denominator_fraction, out):
-    """h' h / sigma^2 of one FOA, h = dg/dx_u Phi(tau) (w.r.t. the AUV state tau seconds
-    before the measurement... i.e. at the reference time); noise = (k_e_db, beta, l0,
-    thorp dB/km). Writes out (6, 6); returns False on an undefined geometry."""
+    """h' h / sigma^2 of one FOA measured tau seconds after the reference time, with
+    h = dg/dx_u Phi(tau) the Jacobian w.r.t. the AUV state at the reference time (eq. 13);
+    noise = (k_e_db, beta, l0, Thorp dB/km) of eqs. 11-12. Writes out (6, 6); returns False
+    on an undefined geometry."""
     dx = p_s[0] - p_u[0]
     dy = p_s[1] - p_u[1]
     dz = p_s[2] - p_u[2]
