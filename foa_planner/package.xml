@@ -10,7 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>foa_interfaces</exec_depend>
   <exec_depend>foa_common</exec_depend>
-  <exec_depend>foa_estimator</exec_depend>
+  <exec_depend>foa_model</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -67,7 +67,7 @@ def test_initial_fit_process_noise_is_what_stepwise_prediction_accumulates():
     """The initial covariance adds the noise of the fit's intervals carried to its newest time,
     exactly what predicting step by step with eq. 6 accumulates (not one eq. 6 step as long as
     the whole window, which overstates the position variance ~7x for 12 pings)."""
-    from foa_estimator import measurement_model as mm
+    from foa_model import measurement_model as mm
     from foa_estimator.estimator import accumulated_process_noise, process_noise
 
     times = np.array([0.0, 3.0, 6.1, 9.0, 12.0, 15.2, 18.0, 21.0])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from foa_estimator.measurement_model import MeasurementModelError, foa
+from foa_model.measurement_model import MeasurementModelError, foa
 
 F0, C0 = 10000.0, 1500.0
 AUV = np.array([0.0, 0.0, -100.0])

@@ -4,8 +4,8 @@ Fisher information against one assembled from finite-difference Jacobians."""
 import numpy as np
 import pytest
 
-from foa_estimator import measurement_model as mm
-from foa_estimator.state_layout import POSITION, VELOCITY
+from foa_model import measurement_model as mm
+from foa_model.state_layout import POSITION, VELOCITY
 from helpers import central_difference
 
 F0, C0 = 10000.0, 1500.0
@@ -120,18 +120,24 @@ def test_propagated_variance_matches_sampling(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_single_pair_fast_path_equals_vectorised(seed):
+def test_compiled_core_equals_closed_form(seed):
+    """The compiled core (the one implementation) against eq. 9 written out here in numpy."""
     p_u, v_u, p_s, v_s = _random_geometry(np.random.default_rng(seed))
-    fast = mm.foa_terms_single(p_u, v_u, p_s, v_s, F0, C0)
-    full = mm.foa_terms(p_u, v_u, p_s, v_s, F0, C0)
-    for name in ("foa", "jacobian", "d_usv_velocity", "d_sound_speed", "distance"):
-        np.testing.assert_allclose(getattr(fast, name), getattr(full, name), rtol=1e-13, atol=1e-13, err_msg=name)
+    terms = mm.foa_terms(p_u, v_u, p_s, v_s, F0, C0)
+    e = (p_s - p_u) / np.linalg.norm(p_s - p_u)
+    a, b = C0 - v_s @ e, C0 - v_u @ e
+    assert terms.foa == pytest.approx(F0 * a / b, rel=1e-14)
+    np.testing.assert_allclose(terms.d_usv_velocity, -F0 / b * e, rtol=1e-13)
+    assert terms.d_sound_speed == pytest.approx(F0 * (b - a) / b ** 2, rel=1e-12)
+    # One pair and the same pair inside a batch give the same numbers.
+    batch = mm.foa_terms(np.stack([p_u, p_u + 1.0]), np.stack([v_u, v_u]), p_s, v_s, F0, C0)
+    np.testing.assert_array_equal(batch.jacobian[0], terms.jacobian)
 
 
-def test_single_pair_fast_path_guards():
-    with pytest.raises(mm.MeasurementModelError, match="p_u"):
-        mm.foa_terms_single([0, np.nan, 0], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
+def test_model_guards():
+    with pytest.raises(mm.MeasurementModelError, match="non-finite"):
+        mm.foa_terms([0, np.nan, 0], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
     with pytest.raises(mm.MeasurementModelError, match="undefined"):
-        mm.foa_terms_single([1, 1, 1], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
+        mm.foa_terms([1, 1, 1], [0, 0, 0], [1, 1, 1], [0, 0, 0], F0, C0)
     with pytest.raises(mm.MeasurementModelError, match="sound speed"):
-        mm.foa_terms_single([0, 0, 0], [C0, 0, 0], [10, 0, 0], [0, 0, 0], F0, C0)
+        mm.foa_terms([0, 0, 0], [C0, 0, 0], [10, 0, 0], [0, 0, 0], F0, C0)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from foa_estimator.measurement_model import (MeasurementModelError, foa_noise_variance,
+from foa_model.measurement_model import (MeasurementModelError, foa_noise_variance,
                                              foa_noise_variance_db, thorp_absorption_db_per_km)
 
 # Paper, Table 1: sigma^2 [dB(Hz^2)] by distance (rows) and carrier frequency (columns).

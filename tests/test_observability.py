@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from foa_estimator import measurement_model as mm
+from foa_model import measurement_model as mm
 
 F0, C0 = 10000.0, 1500.0
 

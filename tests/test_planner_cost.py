@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from foa_estimator import measurement_model as mm
+from foa_model import measurement_model as mm
 from foa_planner.cost import (CostConfig, TrajectoryCost, evaluate, evaluate_reference, predict_usv, tracking_terms,
                               wrap)
 

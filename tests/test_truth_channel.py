@@ -5,7 +5,7 @@ delay is on."""
 import numpy as np
 import pytest
 
-from foa_estimator.measurement_model import foa, foa_noise_variance
+from foa_model.measurement_model import foa, foa_noise_variance
 from usv_sim.acoustic_channel import AcousticChannel, acoustic_noise_variance
 
 F0, C0 = 10000.0, 1500.0

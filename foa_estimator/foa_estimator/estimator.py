@@ -29,8 +29,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import chi2
 
-from foa_estimator import measurement_model as mm
-from foa_estimator.state_layout import POSITION, STATE_DIM, VELOCITY, Z
+from foa_model import measurement_model as mm
+from foa_model.state_layout import POSITION, STATE_DIM, VELOCITY, Z
 
 METHODS = ("rolling_sequential_ekf", "iterated_ekf")
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foa_estimator import measurement_model as mm
+from foa_model import measurement_model as mm
 from foa_planner import window_kernel as kernel
 
 

@@ -4,9 +4,10 @@ candidate, given the FOA rows' information.
 Why compiled: the swarm evaluates P particles x (M+1) windows per iteration, each a 6x6
 Fisher information summed from N rows, equilibrated, Cholesky-factored and inverted; in numpy
 that is ~30 small array operations per call whose overhead dominates (~0.6 ms for 30
-particles), compiled it is plain loops (~0.05 ms). The maths is the one of
-foa_estimator.measurement_model (eq. 9 Jacobian, eqs. 11-12 noise, eq. 13 propagation, eq. 16
-CRLB), which cost.evaluate_reference uses directly; tests hold the two equal.
+particles), compiled it is plain loops (~0.05 ms). The FOA row, its noise and the window
+bound are foa_model.compiled's (the estimator's own model, one implementation); what is the
+planner's own here is the window bookkeeping, which tests hold equal to
+cost.evaluate_reference (measurement_model.fisher_information and crlb, window by window).
 
 Observability test of a window: the equilibrated FIM must be positive definite (Cholesky
 succeeds) and tr(J) tr(J^-1), an upper bound on its 2-norm condition number (at most 36x the
@@ -21,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+from foa_model import compiled as model
+
 MODEL_ERROR = -1.0    # F1 marker of a particle whose geometry the FOA model cannot handle
 
 
@@ -30,37 +33,17 @@ def foa_row_information(p_u, v_u, p_s, v_s, tau, f0, c0, noise, extra_variance, 
     """h' h / sigma^2 of one FOA measured tau seconds after the reference time, with
     h = dg/dx_u Phi(tau) the Jacobian w.r.t. the AUV state at the reference time (eq. 13);
     noise = (k_e_db, beta, l0, Thorp dB/km) of eqs. 11-12. Writes out (6, 6); returns False
-    on an undefined geometry."""
-    dx = p_s[0] - p_u[0]
-    dy = p_s[1] - p_u[1]
-    dz = p_s[2] - p_u[2]
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if not (dist >= min_distance) or not math.isfinite(dist):
-        return False
-    ex, ey, ez = dx / dist, dy / dist, dz / dist
-    vs_perp = v_s[0] * ex + v_s[1] * ey + v_s[2] * ez
-    vu_perp = v_u[0] * ex + v_u[1] * ey + v_u[2] * ez
-    a = c0 - vs_perp
-    b = c0 - vu_perp
-    if not (b >= min_denominator_fraction * c0):
-        return False
-    wx = b * v_s[0] - a * v_u[0]
-    wy = b * v_s[1] - a * v_u[1]
-    wz = b * v_s[2] - a * v_u[2]
-    ew = ex * wx + ey * wy + ez * wz
-    kp = f0 / (dist * b * b)
-    kv = f0 * a / (b * b)
+    on an undefined geometry. The FOA row and the noise come from foa_model.compiled, the
+    estimator's own model (min_distance and min_denominator_fraction are its constants)."""
     h = np.empty(6)
-    h[0] = kp * (wx - ew * ex)
-    h[1] = kp * (wy - ew * ey)
-    h[2] = kp * (wz - ew * ez)
-    h[3] = kv * ex + tau * h[0]
-    h[4] = kv * ey + tau * h[1]
-    h[5] = kv * ez + tau * h[2]
-    k_e_db, beta, l0, thorp = noise[0], noise[1], noise[2], noise[3]
-    d = max(dist, min_distance * 10.0)
-    variance_db = k_e_db + 10.0 * beta * math.log10(d / l0) + (d - l0) / 1000.0 * thorp
-    variance = 10.0 ** (variance_db / 10.0) + extra_variance
+    dvs = np.empty(3)
+    status, g, dc, dist = model.foa_point(p_u, v_u, p_s, v_s, f0, c0, h, dvs)
+    if status != model.OK:
+        return False
+    for i in range(3):
+        h[3 + i] += tau * h[i]
+    variance = model.acoustic_variance(max(dist, min_distance * 10.0), noise[3], noise[0], noise[1],
+                                       noise[2]) + extra_variance
     for i in range(6):
         hi = h[i] / variance
         for j in range(6):
@@ -68,50 +51,7 @@ def foa_row_information(p_u, v_u, p_s, v_s, tau, f0, c0, noise, extra_variance, 
     return True
 
 
-@njit(cache=True)
-def window_bound(info, max_condition, bound):
-    """diag(J^-1) of one 6x6 FIM into bound; returns whether the window is observable."""
-    scale = np.empty(6)
-    for i in range(6):
-        if not (info[i, i] > 0.0):
-            return False
-        scale[i] = 1.0 / math.sqrt(info[i, i])
-    eq = np.empty((6, 6))
-    for i in range(6):
-        for j in range(6):
-            eq[i, j] = 0.5 * (info[i, j] + info[j, i]) * scale[i] * scale[j]
-    low = np.zeros((6, 6))
-    for j in range(6):
-        pivot = eq[j, j]
-        for k in range(j):
-            pivot -= low[j, k] * low[j, k]
-        if not (pivot > 0.0):
-            return False
-        root = math.sqrt(pivot)
-        low[j, j] = root
-        for i in range(j + 1, 6):
-            s = eq[i, j]
-            for k in range(j):
-                s -= low[i, k] * low[j, k]
-            low[i, j] = s / root
-    inv = np.zeros((6, 6))       # L^-1, lower triangular
-    for i in range(6):
-        for j in range(i + 1):
-            s = 1.0 if i == j else 0.0
-            for k in range(j, i):
-                s -= low[i, k] * inv[k, j]
-            inv[i, j] = s / low[i, i]
-    trace_eq = 0.0
-    trace_inv = 0.0
-    for i in range(6):
-        trace_eq += eq[i, i]
-        s = 0.0
-        for k in range(i, 6):
-            s += inv[k, i] * inv[k, i]
-        bound[i] = s * scale[i] * scale[i]
-        trace_inv += s
-    condition_bound = trace_eq * trace_inv
-    return math.isfinite(condition_bound) and condition_bound <= max_condition
+window_bound = model.crlb_bound
 
 
 @njit(cache=True)

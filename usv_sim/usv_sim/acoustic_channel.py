@@ -1,7 +1,7 @@
 """The truth acoustic channel from the AUV's pinger to the USV's hydrophone.
 
 This is the simulator's truth, written separately from the estimator's model
-(foa_estimator.measurement_model) on purpose, so that a bug in one cannot hide behind the
+(foa_model.measurement_model) on purpose, so that a bug in one cannot hide behind the
 other (../shared/design/model.md). Differences from the estimator's model, by design:
 - the ping leaves the AUV at t_e from p_u(t_e) with v_u(t_e), and reaches the USV at
   t_r = t_e + |p_s(t_r) - p_u(t_e)| / c, where the USV has moved on (solved by fixed point);

@@ -23,12 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foa_estimator.state_layout import POSITION, STATE_DIM, VELOCITY, Z
+from foa_model.state_layout import POSITION, STATE_DIM, VELOCITY, Z
+
+from foa_model import compiled
 
 #: Below this AUV-USV distance [m] the propagation direction is undefined.
-MIN_DISTANCE = 1e-6
+MIN_DISTANCE = compiled.MIN_DISTANCE
 #: c - v_u_perp must stay above this fraction of c (a source near the speed of sound).
-MIN_DENOMINATOR_FRACTION = 1e-3
+MIN_DENOMINATOR_FRACTION = compiled.MIN_DENOMINATOR_FRACTION
 #: Paper defaults for eqs. 11-12.
 DEFAULT_K_E_DB = -100.0
 DEFAULT_REFERENCE_DISTANCE = 1.0
@@ -50,62 +52,6 @@ def _check_finite(**arrays):
 
 
 @dataclass(frozen=True)
-class Geometry:
-    """The propagation geometry of one or many AUV-USV pairs (arrays broadcast together)."""
-
-    distance: np.ndarray   # l [m], shape (...)
-    direction: np.ndarray  # e, unit vector AUV -> USV, shape (..., 3)
-    usv_radial: np.ndarray  # v_s_perp [m/s]
-    auv_radial: np.ndarray  # v_u_perp [m/s]
-
-
-def geometry(p_u, v_u, p_s, v_s) -> Geometry:
-    """Distance, direction and radial speeds; raises on coincident vehicles or NaN input."""
-    p_u, v_u, p_s, v_s = (np.asarray(a, dtype=float) for a in (p_u, v_u, p_s, v_s))
-    _check_finite(p_u=p_u, v_u=v_u, p_s=p_s, v_s=v_s)
-    delta = p_s - p_u
-    distance = np.linalg.norm(delta, axis=-1)
-    if np.any(distance < MIN_DISTANCE):
-        raise MeasurementModelError(
-            f"AUV and USV closer than {MIN_DISTANCE} m: the propagation direction is undefined")
-    direction = delta / distance[..., None]
-    return Geometry(distance, direction,
-                    np.einsum("...i,...i->...", v_s, direction),
-                    np.einsum("...i,...i->...", v_u, direction))
-
-
-def _terms(geo: Geometry, c0):
-    c0 = np.asarray(c0, dtype=float)
-    _check_finite(c0=c0)
-    if np.any(c0 <= 0):
-        raise MeasurementModelError(f"sound speed must be positive, got {c0}")
-    a = c0 - geo.usv_radial
-    b = c0 - geo.auv_radial
-    if np.any(b < MIN_DENOMINATOR_FRACTION * c0):
-        raise MeasurementModelError(
-            "AUV radial speed too close to the sound speed (c0 - v_u_perp = "
-            f"{np.min(b):.6g} m/s): the Doppler model is singular there")
-    return a, b
-
-
-def foa(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
-    """Frequency of arrival g = f0 (c0 - v_s_perp) / (c0 - v_u_perp) [Hz] (eq. 9)."""
-    _check_finite(f0=f0)
-    geo = geometry(p_u, v_u, p_s, v_s)
-    a, b = _terms(geo, c0)
-    return np.asarray(f0, dtype=float) * a / b
-
-
-def foa_jacobian(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
-    """dg/dx_u, shape (..., 6) in state order [dp_u, dv_u] [Hz/m, Hz/(m/s)].
-
-    dg/dv_u = f0 a / b^2 e and dg/dp_u = f0 (I - e e') (b v_s - a v_u) / (l b^2), with
-    a = c0 - v_s_perp and b = c0 - v_u_perp (model.md).
-    """
-    return foa_terms(p_u, v_u, p_s, v_s, f0, c0).jacobian
-
-
-@dataclass(frozen=True)
 class FoaTerms:
     """g, its state Jacobian and its nuisance sensitivities from one geometry evaluation."""
 
@@ -116,56 +62,41 @@ class FoaTerms:
     distance: np.ndarray       # l [m], (...)
 
 
+def _raise_for(status):
+    bad = status[status != compiled.OK]
+    if bad.size:
+        raise MeasurementModelError(compiled.STATUS_REASONS[int(bad[0])])
+
+
 def foa_terms(p_u, v_u, p_s, v_s, f0, c0) -> FoaTerms:
-    """Everything foa, foa_jacobian and foa_nuisance_jacobians give, computed once (the
-    estimator's per-FOA hot path)."""
-    _check_finite(f0=f0)
-    geo = geometry(p_u, v_u, p_s, v_s)
-    a, b = _terms(geo, c0)
-    f0 = np.asarray(f0, dtype=float)
-    e = geo.direction
-    v_u = np.asarray(v_u, dtype=float)
-    v_s = np.asarray(v_s, dtype=float)
-    w = b[..., None] * v_s - a[..., None] * v_u
-    w_perp = w - np.einsum("...i,...i->...", e, w)[..., None] * e
-    jac = np.empty(e.shape[:-1] + (STATE_DIM,), dtype=float)
-    jac[..., POSITION] = (f0 / (geo.distance * b ** 2))[..., None] * w_perp
-    jac[..., VELOCITY] = (f0 * a / b ** 2)[..., None] * e
-    return FoaTerms(f0 * a / b, jac, -(f0 / b)[..., None] * e, f0 * (b - a) / b ** 2, geo.distance)
+    """Eq. 9, dg/dx_u, dg/dv_s and dg/dc for any broadcastable shapes (positions and
+    velocities (..., 3), f0 and c0 (...)), evaluated pair by pair by the compiled core
+    (compiled.foa_point: the one implementation of the equation)."""
+    p_u, v_u, p_s, v_s = (np.asarray(a, dtype=float) for a in (p_u, v_u, p_s, v_s))
+    f0, c0 = np.asarray(f0, dtype=float), np.asarray(c0, dtype=float)
+    shape = np.broadcast_shapes(p_u.shape[:-1], v_u.shape[:-1], p_s.shape[:-1], v_s.shape[:-1], f0.shape, c0.shape)
+    flat = [np.ascontiguousarray(np.broadcast_to(a, shape + (3,)).reshape(-1, 3)) for a in (p_u, v_u, p_s, v_s)]
+    scalars = [np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1)) for a in (f0, c0)]
+    status, g, jac, dvs, dc, dist = compiled.foa_batch(*flat, *scalars)
+    if np.any(status == compiled.NONFINITE):
+        _check_finite(p_u=p_u, v_u=v_u, p_s=p_s, v_s=v_s, f0=f0, c0=c0)   # names the input
+    _raise_for(status)
+    return FoaTerms(g.reshape(shape), jac.reshape(shape + (6,)), dvs.reshape(shape + (3,)), dc.reshape(shape),
+                    dist.reshape(shape))
 
 
-def foa_terms_single(p_u, v_u, p_s, v_s, f0: float, c0: float) -> FoaTerms:
-    """foa_terms for one AUV-USV pair (3-vectors), in plain float arithmetic.
+def foa(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
+    """Frequency of arrival g = f0 (c0 - v_s_perp) / (c0 - v_u_perp) [Hz] (eq. 9)."""
+    return foa_terms(p_u, v_u, p_s, v_s, f0, c0).foa
 
-    Same formulas and guards as foa_terms; numpy's per-call overhead dominates for single
-    3-vectors, and this is the estimator's per-FOA hot path (a test checks both agree).
+
+def foa_jacobian(p_u, v_u, p_s, v_s, f0, c0) -> np.ndarray:
+    """dg/dx_u, shape (..., 6) in state order [dp_u, dv_u] [Hz/m, Hz/(m/s)].
+
+    dg/dv_u = f0 a / b^2 e and dg/dp_u = f0 (I - e e') (b v_s - a v_u) / (l b^2), with
+    a = c0 - v_s_perp and b = c0 - v_u_perp (model.md).
     """
-    pu, vu, ps, vs = (np.asarray(a, dtype=float).tolist() for a in (p_u, v_u, p_s, v_s))
-    f0, c0 = float(f0), float(c0)
-    values = pu + vu + ps + vs + [f0, c0]
-    if not all(math.isfinite(v) for v in values):
-        _check_finite(p_u=p_u, v_u=v_u, p_s=p_s, v_s=v_s, f0=f0, c0=c0)
-    if c0 <= 0:
-        raise MeasurementModelError(f"sound speed must be positive, got {c0}")
-    d = [ps[i] - pu[i] for i in range(3)]
-    distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-    if distance < MIN_DISTANCE:
-        raise MeasurementModelError(
-            f"AUV and USV closer than {MIN_DISTANCE} m: the propagation direction is undefined")
-    e = [d[i] / distance for i in range(3)]
-    a = c0 - (vs[0] * e[0] + vs[1] * e[1] + vs[2] * e[2])
-    b = c0 - (vu[0] * e[0] + vu[1] * e[1] + vu[2] * e[2])
-    if b < MIN_DENOMINATOR_FRACTION * c0:
-        raise MeasurementModelError(
-            f"AUV radial speed too close to the sound speed (c0 - v_u_perp = {b:.6g} m/s): "
-            "the Doppler model is singular there")
-    w = [b * vs[i] - a * vu[i] for i in range(3)]
-    we = w[0] * e[0] + w[1] * e[1] + w[2] * e[2]
-    kp = f0 / (distance * b * b)
-    kv = f0 * a / (b * b)
-    jac = [kp * (w[i] - we * e[i]) for i in range(3)] + [kv * e[i] for i in range(3)]
-    return FoaTerms(np.float64(f0 * a / b), np.array(jac), np.array([-(f0 / b) * e[i] for i in range(3)]),
-                    np.float64(f0 * (b - a) / (b * b)), np.float64(distance))
+    return foa_terms(p_u, v_u, p_s, v_s, f0, c0).jacobian
 
 
 def foa_nuisance_jacobians(p_u, v_u, p_s, v_s, f0, c0):
@@ -199,8 +130,7 @@ def thorp_absorption_db_per_km(frequency_hz) -> np.ndarray:
     _check_finite(frequency=f)
     if np.any(f <= 0):
         raise MeasurementModelError("carrier frequency must be positive")
-    f2 = f * f
-    return 0.11 * f2 / (1.0 + f2) + 44.0 * f2 / (4100.0 + f2) + 2.75e-4 * f2 + 0.003
+    return np.vectorize(compiled.thorp_db_per_km, otypes=[float])(f * 1000.0)
 
 
 def foa_noise_variance_db(distance, f0, k_e_db=DEFAULT_K_E_DB,

@@ -1,0 +1,282 @@
+"""The FOA model's scalar core, compiled with numba: the one place eq. 9, its Jacobian, its
+nuisance sensitivities, the acoustic noise of eqs. 11-12, the effective FOA variance, the
+constant-velocity prediction, the Joseph-form scalar update and the 6x6 CRLB are written.
+
+Everything else calls these: `measurement_model` (numpy, any array shape) loops over them, the
+estimator's updaters call them per FOA, the planner's window kernel per planned row. Why
+compiled: the callers work on single 3-vectors and 6x6 matrices, where numpy's per-call
+overhead is the whole cost (~1 us per operation, ~30 operations per FOA); compiled it is plain
+arithmetic. Status codes instead of exceptions (numba raises slowly and without detail): the
+Python wrappers turn them into MeasurementModelError with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Below this AUV-USV distance [m] the propagation direction is undefined.
+MIN_DISTANCE = 1e-6
+#: c - v_u_perp must stay above this fraction of c (a source near the speed of sound).
+MIN_DENOMINATOR_FRACTION = 1e-3
+
+# Status codes of the model evaluation.
+OK = 0
+NONFINITE = 1        # an input is NaN or infinite
+COINCIDENT = 2       # AUV and USV closer than MIN_DISTANCE
+SINGULAR = 3         # AUV radial speed near the sound speed, or c0 <= 0
+STATUS_REASONS = ("", "non-finite input to the FOA model",
+                  f"AUV and USV closer than {MIN_DISTANCE} m: the propagation direction is undefined",
+                  "AUV radial speed too close to the sound speed (or c0 <= 0): the Doppler model is singular there")
+
+
+@njit(cache=True)
+def foa_point(p_u, v_u, p_s, v_s, f0, c0, jac, dvs):
+    """Eq. 9 for one AUV-USV pair: returns (status, g, dg/dc, distance) and writes
+    jac (6,) = dg/dx_u [dg/dp_u, dg/dv_u] and dvs (3,) = dg/dv_s.
+
+    g = f0 a / b, a = c0 - v_s.e, b = c0 - v_u.e, e the unit vector AUV -> USV;
+    dg/dv_u = f0 a / b^2 e, dg/dp_u = f0 (I - e e') (b v_s - a v_u) / (l b^2) (model.md),
+    dg/dv_s = -f0 / b e, dg/dc = f0 (b - a) / b^2."""
+    dx = p_s[0] - p_u[0]
+    dy = p_s[1] - p_u[1]
+    dz = p_s[2] - p_u[2]
+    check = dx + dy + dz + v_u[0] + v_u[1] + v_u[2] + v_s[0] + v_s[1] + v_s[2] + f0 + c0
+    if not math.isfinite(check):
+        return NONFINITE, 0.0, 0.0, 0.0
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if not dist >= MIN_DISTANCE:
+        return COINCIDENT, 0.0, 0.0, dist
+    ex, ey, ez = dx / dist, dy / dist, dz / dist
+    a = c0 - (v_s[0] * ex + v_s[1] * ey + v_s[2] * ez)
+    b = c0 - (v_u[0] * ex + v_u[1] * ey + v_u[2] * ez)
+    if not (c0 > 0.0 and b >= MIN_DENOMINATOR_FRACTION * c0):
+        return SINGULAR, 0.0, 0.0, dist
+    wx = b * v_s[0] - a * v_u[0]
+    wy = b * v_s[1] - a * v_u[1]
+    wz = b * v_s[2] - a * v_u[2]
+    we = wx * ex + wy * ey + wz * ez
+    kp = f0 / (dist * b * b)
+    kv = f0 * a / (b * b)
+    jac[0] = kp * (wx - we * ex)
+    jac[1] = kp * (wy - we * ey)
+    jac[2] = kp * (wz - we * ez)
+    jac[3] = kv * ex
+    jac[4] = kv * ey
+    jac[5] = kv * ez
+    kb = -f0 / b
+    dvs[0] = kb * ex
+    dvs[1] = kb * ey
+    dvs[2] = kb * ez
+    return OK, f0 * a / b, f0 * (b - a) / (b * b), dist
+
+
+@njit(cache=True)
+def thorp_db_per_km(f0):
+    """Thorp's absorption L(f) [dB/km], f0 in Hz."""
+    f = f0 / 1000.0
+    f2 = f * f
+    return 0.11 * f2 / (1.0 + f2) + 44.0 * f2 / (4100.0 + f2) + 2.75e-4 * f2 + 0.003
+
+
+@njit(cache=True)
+def acoustic_variance(distance, thorp, k_e_db, beta, l0):
+    """sigma^2(l) [Hz^2] of eqs. 11-12: 10^((K_E + 10 beta log10(l/l0) + (l - l0) L / 1000) / 10)."""
+    return 10.0 ** ((k_e_db + 10.0 * beta * math.log10(distance / l0) + (distance - l0) / 1000.0 * thorp) / 10.0)
+
+
+@njit(cache=True)
+def effective_variance(jac, dvs, dc, acoustic, cov_v, cov_p, sound_speed_var):
+    """The FOA variance the estimator and the planner both count [Hz^2]: acoustic plus the
+    first-order effect of the USV velocity (GPS) and position errors and of the sound speed,
+    dvs' Cov_v dvs + dp' Cov_p dp + (dg/dc)^2 sigma_c^2 (dg/dp_s = -dg/dp_u: same quadratic)."""
+    nuisance = dc * dc * sound_speed_var
+    for i in range(3):
+        for j in range(3):
+            nuisance += dvs[i] * cov_v[i, j] * dvs[j] + jac[i] * cov_p[i, j] * jac[j]
+    return acoustic + nuisance
+
+
+@njit(cache=True)
+def foa_measurement(x, tau, p_s, v_s, f0, c0, model_delay, given_variance, cov_v, cov_p, sound_speed_var,
+                    k_e_db, beta, l0, min_variance, h):
+    """The FOA predicted for a ping received tau seconds after the time of the state x, its
+    row h (6,) w.r.t. x, and its effective variance: returns (status, g, R).
+
+    With model_delay the ping left the AUV a travel time l / c0 before its reception; the row
+    treats that delay as fixed (its own derivative is O(v / c0)). given_variance > 0 is the
+    message's acoustic variance, else eqs. 11-12 at the predicted range."""
+    p_u = np.empty(3)
+    for i in range(3):
+        p_u[i] = x[i] + tau * x[3 + i]
+    dt = tau
+    if model_delay:
+        d0 = p_s[0] - p_u[0]
+        d1 = p_s[1] - p_u[1]
+        d2 = p_s[2] - p_u[2]
+        delay = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) / c0
+        if math.isfinite(delay) and c0 > 0.0:
+            dt = tau - delay
+            for i in range(3):
+                p_u[i] = x[i] + dt * x[3 + i]
+    dvs = np.empty(3)
+    status, g, dc, dist = foa_point(p_u, x[3:], p_s, v_s, f0, c0, h, dvs)
+    if status != OK:
+        return status, 0.0, 0.0
+    acoustic = given_variance
+    if not acoustic > 0.0:
+        acoustic = acoustic_variance(max(dist, 10.0 * MIN_DISTANCE), thorp_db_per_km(f0), k_e_db, beta, l0)
+    R = max(effective_variance(h, dvs, dc, acoustic, cov_v, cov_p, sound_speed_var), min_variance)
+    for i in range(3):
+        h[3 + i] += dt * h[i]      # h = dg/dx(t_e) Phi(dt)
+    return OK, g, R
+
+
+@njit(cache=True)
+def make_pd(P, floor):
+    """Symmetric, every eigenvalue at least floor (in place where already so)."""
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = m
+            P[j, i] = m
+    shifted = P.copy()
+    ok = True
+    for i in range(n):
+        if not shifted[i, i] > 1e3 * floor:
+            ok = False
+        shifted[i, i] -= floor
+    if ok:
+        # Cholesky by hand: numba's raises on failure, which is slow.
+        low = np.zeros((n, n))
+        for j in range(n):
+            s = shifted[j, j]
+            for k in range(j):
+                s -= low[j, k] * low[j, k]
+            if not s > 0.0:
+                ok = False
+                break
+            r = math.sqrt(s)
+            low[j, j] = r
+            for i in range(j + 1, n):
+                t = shifted[i, j]
+                for k in range(j):
+                    t -= low[i, k] * low[j, k]
+                low[i, j] = t / r
+        if ok:
+            return P
+    eig, vec = np.linalg.eigh(P)
+    for i in range(n):
+        if eig[i] < floor:
+            eig[i] = floor
+    return (vec * eig) @ vec.T
+
+
+@njit(cache=True)
+def joseph_update(x, P, innovation, h, R):
+    """The one scalar Kalman update in Joseph form: returns (x+, P+, S).
+    P+ = (I - K h) P (I - K h)' + R K K', K = P h / S, S = h P h' + R."""
+    n = x.shape[0]
+    Ph = P @ h
+    S = h @ Ph + R
+    K = Ph / S
+    x_new = x + K * innovation
+    A = np.eye(n) - np.outer(K, h)
+    P_new = A @ P @ A.T + R * np.outer(K, K)
+    return x_new, P_new, S
+
+
+@njit(cache=True)
+def cv_predict(x, P, dt, accel_variance):
+    """Constant-velocity prediction over dt: Phi x, Phi P Phi' + Q (eq. 6 with |dt|)."""
+    n = 6
+    x_new = x.copy()
+    for i in range(3):
+        x_new[i] += dt * x[3 + i]
+    F = np.eye(n)
+    for i in range(3):
+        F[i, 3 + i] = dt
+    a = abs(dt)
+    q_pp = accel_variance * a ** 4 / 4.0
+    q_pv = accel_variance * a ** 3 / 2.0
+    q_vv = accel_variance * a ** 2
+    P_new = F @ P @ F.T
+    for i in range(3):
+        P_new[i, i] += q_pp
+        P_new[i, 3 + i] += q_pv
+        P_new[3 + i, i] += q_pv
+        P_new[3 + i, 3 + i] += q_vv
+    return x_new, P_new
+
+
+@njit(cache=True)
+def crlb_bound(info, max_condition, bound):
+    """diag(J^-1) of a 6x6 Fisher information into bound; returns whether J is observable.
+
+    J is equilibrated (D^-1/2 J D^-1/2, D = diag J) so the test does not depend on units;
+    observable: Cholesky of the equilibrated J succeeds and tr(J) tr(J^-1), an upper bound on
+    its 2-norm condition number (at most 36x the true value for 6x6), <= max_condition."""
+    scale = np.empty(6)
+    for i in range(6):
+        if not (info[i, i] > 0.0):
+            return False
+        scale[i] = 1.0 / math.sqrt(info[i, i])
+    eq = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            eq[i, j] = 0.5 * (info[i, j] + info[j, i]) * scale[i] * scale[j]
+    low = np.zeros((6, 6))
+    for j in range(6):
+        pivot = eq[j, j]
+        for k in range(j):
+            pivot -= low[j, k] * low[j, k]
+        if not (pivot > 0.0):
+            return False
+        root = math.sqrt(pivot)
+        low[j, j] = root
+        for i in range(j + 1, 6):
+            s = eq[i, j]
+            for k in range(j):
+                s -= low[i, k] * low[j, k]
+            low[i, j] = s / root
+    inv = np.zeros((6, 6))       # L^-1, lower triangular
+    for i in range(6):
+        for j in range(i + 1):
+            s = 1.0 if i == j else 0.0
+            for k in range(j, i):
+                s -= low[i, k] * inv[k, j]
+            inv[i, j] = s / low[i, i]
+    trace_eq = 0.0
+    trace_inv = 0.0
+    for i in range(6):
+        trace_eq += eq[i, i]
+        s = 0.0
+        for k in range(i, 6):
+            s += inv[k, i] * inv[k, i]
+        bound[i] = s * scale[i] * scale[i]
+        trace_inv += s
+    condition_bound = trace_eq * trace_inv
+    return math.isfinite(condition_bound) and condition_bound <= max_condition
+
+
+@njit(cache=True)
+def foa_batch(p_u, v_u, p_s, v_s, f0, c0):
+    """foa_point over n pairs (arrays (n, 3) and (n,)): (status (n,), g, jac (n, 6),
+    dvs (n, 3), dc, distance)."""
+    n = p_u.shape[0]
+    status = np.zeros(n, dtype=np.int64)
+    g = np.zeros(n)
+    dc = np.zeros(n)
+    dist = np.zeros(n)
+    jac = np.zeros((n, 6))
+    dvs = np.zeros((n, 3))
+    for k in range(n):
+        s, gk, dck, dk = foa_point(p_u[k], v_u[k], p_s[k], v_s[k], f0[k], c0[k], jac[k], dvs[k])
+        status[k] = s
+        g[k] = gk
+        dc[k] = dck
+        dist[k] = dk
+    return status, g, jac, dvs, dc, dist
