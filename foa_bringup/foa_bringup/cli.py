@@ -36,6 +36,22 @@ def _add_ros_options(parser):
                         help="topic remapping, as with --ros-args -r; repeatable")
 
 
+def _add_domain_option(parser):
+    parser.add_argument("--domain-id", type=int, metavar="N",
+                        help="DDS domain id to use (default: a free one of its own, whatever ROS_DOMAIN_ID says)")
+
+
+def _domain_lease(args, command):
+    """The DDS domain of this command: --domain-id N, else a free one of its own; held (a
+    lock file) until released, so that no other foa command takes it meanwhile."""
+    from foa_common.isolation import lease_domain
+
+    lease = lease_domain(args.domain_id)
+    print(f"foa {command}: DDS domain {lease.domain_id} "
+          f"({'chosen with --domain-id' if args.domain_id is not None else 'private, chosen free'})", flush=True)
+    return lease
+
+
 def _bag_estimator_args(bag) -> list:
     """-p arguments for the estimator parameters of the `foa run` that recorded `bag` (from
     its custom data), so that a replay reproduces the run's estimates; [] for other bags."""
@@ -65,18 +81,30 @@ def cmd_replay(args) -> int:
             print("estimator parameters from the bag's run config: "
                   + " ".join(from_bag[i + 1] for i in range(0, len(from_bag), 2)))
             ros_args = from_bag + ros_args     # the user's -p come after, so they win
+    from foa_bringup.replay import ReplayStranger
+    from foa_common.isolation import IsolationError
+
+    lease = None
     try:
         if args.rate is not None:
-            played = play_at_rate(args.bag, args.rate, ros_args)
+            # For an estimator running elsewhere: the domain it is on (--domain-id or ROS_DOMAIN_ID).
+            played = play_at_rate(args.bag, args.rate, ros_args, domain_id=args.domain_id)
             print(f"played {played} messages at {args.rate}x real time")
             return 0
         if not args.out:
             print("foa replay: --out DIR is required (unless --rate is given)", file=sys.stderr)
             return 2
-        result = replay(args.bag, args.out, ros_args, progress=not args.no_progress)
+        lease = _domain_lease(args, "replay")
+        result = replay(args.bag, args.out, ros_args, progress=not args.no_progress, domain_id=lease.domain_id)
+    except (ReplayStranger, IsolationError) as exc:
+        print(f"foa replay: {exc}", file=sys.stderr)
+        return 2
     except ReplayError as exc:
         print(f"foa replay: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if lease is not None:
+            lease.release()
     if result.ignored_topics:
         print(f"ignored topics (not estimator inputs): {', '.join(result.ignored_topics)}")
     if result.read_error:
@@ -123,9 +151,17 @@ def cmd_run(args) -> int:
     out = args.out or pathlib.Path("runs") / (
         f"{cfg['run']['case']}_{cfg['run']['mode']}_seed{cfg['run']['seed']}_"
         f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    from foa_bringup.graph import StrangerError
+    from foa_common.isolation import IsolationError
+
+    lease = None
     try:
+        lease = _domain_lease(args, "run")
         summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
-                          figures=not args.no_figures, chunk_size=args.chunk_size)
+                          figures=not args.no_figures, chunk_size=args.chunk_size, domain_id=lease.domain_id)
+    except (StrangerError, IsolationError) as exc:
+        print(f"foa run: {exc}", file=sys.stderr)
+        return 2
     except (RunError, FileExistsError) as exc:
         print(f"foa run: {exc}", file=sys.stderr)
         return 1
@@ -136,6 +172,9 @@ def cmd_run(args) -> int:
             print(f"foa run: {exc}", file=sys.stderr)
             return 2
         raise
+    finally:
+        if lease is not None:
+            lease.release()
     print(f"run folder: {summary.out_dir}")
     print(summary_table(summary, cfg))
     if summary.lost:
@@ -219,13 +258,24 @@ def cmd_sweep(args) -> int:
     except (ValueError, KeyError) as exc:
         print(f"foa sweep: {exc}", file=sys.stderr)
         return 2
+    from foa_common.isolation import IsolationError
+
+    lease = None
     try:
+        if args.domain_id is not None:       # else every run leases a domain of its own
+            lease = _domain_lease(args, "sweep")
         result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
-                                 progress=not args.no_progress, limit=args.limit)
+                                 progress=not args.no_progress, limit=args.limit, domain_id=args.domain_id)
+    except IsolationError as exc:
+        print(f"foa sweep: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"foa sweep: interrupted; {args.out}/runs.csv holds every finished run: run the same command "
               "again to resume", file=sys.stderr)
         return 130
+    finally:
+        if lease is not None:
+            lease.release()
     print(f"{result.done} runs done ({result.skipped} already there), {result.failed} failed; "
           f"wall {result.wall_time:.1f} s -> {args.out}")
     if result.complete:
@@ -271,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="MCAP chunk size: what a killed recorder can lose at most (default 256 KiB)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _add_domain_option(run)
     run.set_defaults(func=cmd_run)
 
     rep = sub.add_parser(
@@ -286,6 +337,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-bag-params", action="store_true",
                      help="ignore the estimator parameters a foa run bag carries (default: use them)")
     _add_ros_options(rep)
+    _add_domain_option(rep)
     rep.set_defaults(func=cmd_replay)
 
     met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
@@ -321,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
     swp.add_argument("--no-progress", action="store_true")
     swp.add_argument("--no-figures", action="store_true")
+    _add_domain_option(swp)
     swp.set_defaults(func=cmd_sweep)
 
     rpt = sub.add_parser("report", help="docs/results.md from a finished sweep: the paper's claims, checked")

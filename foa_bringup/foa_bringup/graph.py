@@ -2,8 +2,14 @@
 the fast path (the same nodes on a DirectBus: no DDS, no executor), with the recorder.
 
 All three run the same node classes with the same parameters (runconfig.node_parameters), so
-for one (config, seed) they record the same messages (tests/test_run_paths.py); only
-PlannerStatus.solve_time, a wall-clock measurement, differs between runs.
+for one (config, seed) they record the same messages (tests/test_run_command.py,
+tests/test_fast_path.py); only PlannerStatus.solve_time, a wall-clock measurement, differs
+between runs.
+
+Each run joins a DDS domain of its own (foa_common.isolation.lease_domain, or the domain_id
+given) and a StrangerGuard checks, before tick 0 and at every step, that every publisher on the
+run's subscribed topics is one of the run's own nodes; a stranger stops the run (StrangerError).
+Child processes get a parent-death signal, so a killed `foa run --processes` leaves no orphans.
 """
 
 from __future__ import annotations
@@ -21,8 +27,28 @@ EXECUTABLES = {"sim_clock": "sim_clock_node", "auv_sim": "auv_sim_node", "usv_si
                "estimator": "estimator_node", "planner": "planner_node"}
 
 
+OWN_NODE_NAMES = ("sim_clock", "auv_sim", "usv_sim", "estimator", "planner", "recorder")
+GUARD_PERIOD_S = 0.25
+
+
 class RunError(RuntimeError):
     pass
+
+
+class StrangerError(RunError):
+    """Something this run did not start publishes on one of its topics."""
+
+
+def _die_with_parent(parent_pid: int):
+    """preexec_fn of a child: SIGTERM when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
+    def setup():
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)        # PR_SET_PDEATHSIG = 1
+        if os.getppid() != parent_pid:                 # the parent died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+    return setup
 
 
 @dataclass
@@ -35,6 +61,7 @@ class RunOutcome:
     lost: dict = field(default_factory=dict)
     received: dict = field(default_factory=dict)
     counters: dict = field(default_factory=dict)
+    domain_id: int | None = None
 
 
 class _StopRequest:
@@ -144,13 +171,15 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
               keep=True) -> RunOutcome:
     """Run the closed loop on DDS: every node in one executor (default), or each node as its
     own OS process started like `ros2 run` (processes=True) with the recorder here. Ctrl-C
-    stops the run; the outcome says interrupted and holds what was recorded."""
+    stops the run; the outcome says interrupted and holds what was recorded. domain_id: the
+    DDS domain (default: a private one, leased for the run); a stranger raises StrangerError."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from foa_common.clock_node import SimClockNode
+    from foa_common.isolation import StrangerGuard, lease_domain
 
     params = runconfig.node_parameters(cfg)
     steps = runconfig.steps(cfg)
@@ -159,37 +188,51 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     # Ctrl-C / SIGTERM only set a flag that the loop below checks between spins: the run
     # stops at a step boundary, never inside a node's callback, and the bag is closed after.
     # (rclpy's own handler shuts down its default context, not this one.)
+    lease = lease_domain() if domain_id is None else None
+    domain_id = lease.domain_id if lease is not None else domain_id
     stop = _StopRequest()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO,
-               **({"domain_id": domain_id} if domain_id is not None else {}))
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO, domain_id=domain_id)
     children, nodes, executor = [], [], None
-    outcome = RunOutcome([], 0, 0.0, 0.0)
+    outcome = RunOutcome([], 0, 0.0, 0.0, domain_id=domain_id)
     bar = _progress(steps + 1, progress)
     start = time.monotonic()
     try:
         recorder = RecorderNode(recorded_topics(params), ["auv_sim", "usv_sim", "estimator", "planner"], period_ns,
                                 writer=writer, keep=keep, context=context)
         nodes.append(recorder)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(recorder)
+        # Before anything else starts: the domain must hold nobody but us.
+        guard = StrangerGuard([recorder], OWN_NODE_NAMES, shared_participant=not processes, domain_id=domain_id)
+        stranger = guard.preflight(executor)
+        if stranger:
+            raise StrangerError(f"{stranger} (DDS domain {domain_id}); nothing was run")
         if processes:
-            env = dict(os.environ)
-            if domain_id is not None:
-                env["ROS_DOMAIN_ID"] = str(domain_id)
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
             for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:
                 children.append(subprocess.Popen([EXECUTABLES[name], *ros_args(params[name])], env=env,
                                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                                 start_new_session=True))
+                                                 start_new_session=True,
+                                                 preexec_fn=_die_with_parent(os.getpid())))
             clock = None
         else:
             clock = SimClockNode(context=context, parameter_overrides=overrides(params["sim_clock"]))
             nodes.append(clock)
             for name, cls in _node_classes().items():
                 nodes.append(cls(context=context, parameter_overrides=overrides(params[name])))
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
+        for node in nodes[1:]:
             executor.add_node(node)
-        last_progress = time.monotonic()
+        guard.watch(nodes)
+        last_progress = last_guard = time.monotonic()
         done = -1
         while recorder.lockstep.steps_done < steps + 1:
+            now = time.monotonic()
+            if recorder.lockstep.steps_done != done or now - last_guard > GUARD_PERIOD_S:
+                last_guard = now
+                stranger = guard.check()
+                if stranger:
+                    raise StrangerError(f"{stranger} (DDS domain {domain_id}); run stopped at step "
+                                        f"{recorder.lockstep.steps_done}")
             if stop.requested:
                 outcome.interrupted = True
                 break
@@ -227,15 +270,20 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
         if executor is not None:
             executor.shutdown()
         _finish(outcome, nodes[0] if nodes else None, nodes, context)
+        if lease is not None:
+            lease.release()
     outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
     return outcome
 
 
-def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
-    """The fast path: the same nodes and recorder on a DirectBus, ticked in dependency order."""
+def run_direct(cfg: dict, writer=None, progress=False, keep=True, domain_id=None) -> RunOutcome:
+    """The fast path: the same nodes and recorder on a DirectBus, ticked in dependency order.
+    The nodes talk through the bus only; their context still joins a DDS domain (a private
+    one unless domain_id is given), so nothing they create reaches another graph."""
     import rclpy
     from rclpy.context import Context
 
+    from foa_common.isolation import lease_domain
     from foa_common.lockstep import DirectBus
 
     params = runconfig.node_parameters(cfg)
@@ -243,11 +291,13 @@ def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
     period_ns = round(cfg["run"]["step_period"] * 1e9)
     from rclpy.signals import SignalHandlerOptions
 
+    lease = lease_domain() if domain_id is None else None
+    domain_id = lease.domain_id if lease is not None else domain_id
     context = Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO, domain_id=domain_id)
     bus = DirectBus()
     nodes = []
-    outcome = RunOutcome([], 0, 0.0, 0.0)
+    outcome = RunOutcome([], 0, 0.0, 0.0, domain_id=domain_id)
     bar = _progress(steps + 1, progress)
     start = time.monotonic()
     try:
@@ -267,5 +317,7 @@ def run_direct(cfg: dict, writer=None, progress=False, keep=True) -> RunOutcome:
             bar.close()
         outcome.wall_time = time.monotonic() - start
         _finish(outcome, nodes[-1] if len(nodes) == 5 else None, nodes, context)
+        if lease is not None:
+            lease.release()
     outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]
     return outcome

@@ -47,6 +47,10 @@ class ReplayError(RuntimeError):
     pass
 
 
+class ReplayStranger(ReplayError):
+    """Something the replay did not start publishes on one of its topics."""
+
+
 @dataclass
 class ReplayResult:
     steps: int = 0
@@ -122,22 +126,35 @@ def _split_steps(messages, foa_topic):
         yield group
 
 
-def _spin_until(executor, predicate, timeout_s, what):
+def _spin_until(executor, predicate, timeout_s, what, guard=None):
     deadline = time.monotonic() + timeout_s
+    last_guard = 0.0
     while not predicate():
-        if time.monotonic() > deadline:
+        now = time.monotonic()
+        if guard is not None and now - last_guard > 0.25:
+            last_guard = now
+            _check_guard(guard)
+        if now > deadline:
             raise ReplayError(f"replay stalled: {what} (waited {timeout_s} s)")
         executor.spin_once(timeout_sec=0.02)
 
 
+def _check_guard(guard):
+    stranger = guard.check()
+    if stranger:
+        raise ReplayStranger(f"{stranger} (DDS domain {guard.domain_id}); replay stopped")
+
+
 def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None) -> ReplayResult:
     """Replay `bag` into a fresh estimator_node; write out_dir/estimates (MCAP bag) and
-    out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r)."""
+    out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r).
+    domain_id: the DDS domain (default: a private one, leased for the replay)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from foa_common.isolation import StrangerGuard, lease_domain
     from foa_estimator.node import EstimatorNode
 
     out_dir = pathlib.Path(out_dir)
@@ -150,10 +167,11 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         available = bag_topics(bag)
     except Exception as exc:
         raise ReplayError(f"cannot open bag {bag}: {exc}") from exc
+    lease = lease_domain() if domain_id is None else None
+    domain_id = lease.domain_id if lease is not None else domain_id
     context = Context()
     init_args = ["foa_replay", "--ros-args", *ros_args] if ros_args else None
-    kwargs = {"domain_id": domain_id} if domain_id is not None else {}
-    rclpy.init(context=context, args=init_args, **kwargs)
+    rclpy.init(context=context, args=init_args, domain_id=domain_id)
     writer = None
     try:
         estimator = EstimatorNode(context=context, parameter_overrides=[
@@ -173,7 +191,12 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(estimator)
         executor.add_node(player)
-        _spin_until(executor, player.matched, timeout_s, "the estimator never matched the player's topics")
+        guard = StrangerGuard([estimator, player], (PLAYER, estimator.get_name()), shared_participant=True,
+                              domain_id=domain_id)
+        _spin_until(executor, player.matched, timeout_s, "the estimator never matched the player's topics", guard)
+        stranger = guard.preflight(executor)
+        if stranger:
+            raise ReplayStranger(f"{stranger} (DDS domain {domain_id}); nothing was replayed")
         writer = BagWriter(bag_out)
         messages = []
         try:
@@ -196,9 +219,10 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         tick_ns = 0
         for step, group in enumerate(iterator):
             tick_ns = max(tick_ns + 1, max(m.log_time_ns for m in group))
+            _check_guard(guard)
             player.play_step(step, group, tick_ns)
             _spin_until(executor, lambda: player.step_done(step), timeout_s,
-                        f"no acknowledgement of step {step} from the estimator")
+                        f"no acknowledgement of step {step} from the estimator", guard)
             for topic, (msgtype, cls) in outputs.items():
                 for raw in player.received[topic][written[topic]:]:
                     stamp = deserialize_message(raw, cls).header.stamp
@@ -222,6 +246,8 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
             writer.close()
         rclpy.try_shutdown(context=context)
         context.destroy()
+        if lease is not None:
+            lease.release()
 
 
 def write_csv(path, estimates):

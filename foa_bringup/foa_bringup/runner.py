@@ -40,15 +40,17 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
         raise FileExistsError(f"{out_dir}/bag exists already: choose another --out folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     config_text = runconfig.to_yaml(cfg)
+    # Written before tick 0, so that a killed run leaves its config, seed and settings behind
+    # (the bag's MCAP metadata record, written first in the file, carries them too).
+    (out_dir / "config.yaml").write_text(yaml.safe_dump(
+        {"config": cfg, "node_parameters": runconfig.node_parameters(cfg),
+         "graph": "processes" if processes else "in-process"}, sort_keys=False))
     writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
                        custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:
         outcome = run_graph(cfg, writer=writer, processes=processes, progress=progress, domain_id=domain_id)
     finally:
         writer.close()
-    (out_dir / "config.yaml").write_text(yaml.safe_dump(
-        {"config": cfg, "node_parameters": runconfig.node_parameters(cfg),
-         "graph": "processes" if processes else "in-process"}, sort_keys=False))
     run_tables = tables.from_messages(outcome.messages)
     result = metrics.run_metrics(run_tables, cfg["run"]["divergence_error"])
     rtf = outcome.sim_time / outcome.wall_time if outcome.wall_time > 0 else float("inf")

@@ -96,14 +96,15 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
     return tasks
 
 
-def run_one(task: RunTask):
-    """One fast-path run: (row, trace arrays, wall time). Runs in a worker process."""
+def run_one(task: RunTask, domain_id=None):
+    """One fast-path run: (row, trace arrays, wall time). Runs in a worker process, in a DDS
+    domain of its own (or domain_id)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from foa_bringup import tables
     from foa_bringup.graph import run_direct
 
     cfg = runconfig.apply_overrides(runconfig.load(task.config_path), list(task.overrides))
-    outcome = run_direct(cfg)
+    outcome = run_direct(cfg, domain_id=domain_id)
     if outcome.interrupted:     # never record a cut-short run as a result
         raise RuntimeError(f"run {task.cell} seed {task.seed} was interrupted after {outcome.steps_done} steps")
     run_tables = tables.from_messages(outcome.messages)
@@ -155,7 +156,7 @@ class SweepResult:
     complete: bool
 
 
-def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) -> SweepResult:
+def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, domain_id=None) -> SweepResult:
     out = pathlib.Path(out)
     (out / "traces").mkdir(parents=True, exist_ok=True)
     (out / "plan.yaml").write_text(yaml.safe_dump(
@@ -200,7 +201,7 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) 
             from distributed import Client, as_completed
 
             with Client(scheduler) as client:
-                futures = {client.submit(run_one, t, pure=False): t for t in todo}
+                futures = {client.submit(run_one, t, domain_id, pure=False): t for t in todo}
                 for future in as_completed(futures):
                     try:
                         finished(futures[future], future.result())
@@ -209,7 +210,7 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) 
         elif workers <= 1:
             for task in todo:
                 try:
-                    finished(task, run_one(task))
+                    finished(task, run_one(task, domain_id))
                 except Exception as exc:
                     failure(task, exc)
         else:
@@ -217,7 +218,7 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None) 
             from concurrent.futures import ProcessPoolExecutor, as_completed as done_first
 
             with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-                futures = {pool.submit(run_one, t): t for t in todo}
+                futures = {pool.submit(run_one, t, domain_id): t for t in todo}
                 try:
                     for future in done_first(futures):
                         try:
