@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from auv_sim.kinematics import AuvTruth, TurnProfile
-from foa_estimator.estimator import DepthObservation, FoaObservation
+from foa_estimator import DepthObservation, FoaObservation
 from usv_sim.acoustic_channel import AcousticChannel
 from usv_sim.kinematics import Heave, UsvTruth
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from foa_estimator.estimator import (STATUS_DEGRADED, STATUS_TRACKING, DepthObservation, EstimatorConfig,
+from foa_estimator import (STATUS_DEGRADED, STATUS_TRACKING, DepthObservation, EstimatorConfig,
                                      FoaTracker)
 from scenario import Scenario, feed
 
@@ -113,7 +113,10 @@ def test_twenty_sigma_outlier_rejected_run_unchanged(run):
     dirty = FoaTracker(CONFIG)
     tracker_input = list(foas)
     k = 32
-    sigma = math.sqrt(dirty._foa_variance(foas[k], np.zeros(6) + [0, 0, -100, 0, 0, 0]))
+    o = foas[k]
+    sigma = math.sqrt(dirty.updater.model.predict(np.zeros(6) + [0, 0, -100, 0, 0, 0], 0.0, o.usv_position,
+                                                  o.usv_velocity, o.carrier_frequency, o.variance,
+                                                  o.usv_position_cov, o.usv_velocity_cov)[2])
     tracker_input[k] = dataclasses.replace(foas[k], frequency=foas[k].frequency + 20 * max(sigma, 0.05))
     estimates = feed(dirty, tracker_input, depths)
     assert not estimates[k].accepted

@@ -9,7 +9,7 @@ reuses each FOA in N windows; its NEES is printed by benchmarks/bench_estimator.
 import numpy as np
 from scipy.stats import chi2
 
-from foa_estimator.estimator import EstimatorConfig, FoaTracker
+from foa_estimator import EstimatorConfig, FoaTracker
 from scenario import Scenario, feed
 
 RUNS = 50
@@ -24,7 +24,7 @@ def average_nees(method, runs=RUNS):
                                        depth_std=0.1, depth_loss=0.2, usv_pattern="zigzag").run()
         tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6, sound_speed_std=1.0))
         estimates = feed(tracker, foas, depths)
-        ks = [k for k, e in enumerate(estimates) if e is not None]
+        ks = [k for k, e in enumerate(estimates) if e is not None and e.x is not None]
         assert ks, f"seed {seed}: never initialised ({dict(tracker.counters)})"
         nees = [(estimates[k].x - truth[k]) @ np.linalg.solve(estimates[k].P, estimates[k].x - truth[k])
                 for k in ks[3:]]

@@ -4,7 +4,7 @@ AUV (the truth channel with its propagation delay, which the estimator models)."
 import numpy as np
 import pytest
 
-from foa_estimator.estimator import METHODS, STATUS_TRACKING, EstimatorConfig, FoaTracker
+from foa_estimator import METHODS, STATUS_TRACKING, EstimatorConfig, FoaTracker
 from scenario import Scenario, feed
 
 

@@ -4,7 +4,7 @@ mirror-ambiguous one; and the optional prior."""
 import numpy as np
 import pytest
 
-from foa_estimator.estimator import STATUS_DEGRADED, STATUS_TRACKING, EstimatorConfig, FoaTracker
+from foa_estimator import STATUS_DEGRADED, STATUS_INITIALIZING, STATUS_TRACKING, EstimatorConfig, FoaTracker
 from scenario import Scenario, feed
 
 CONFIG = EstimatorConfig(accel_noise_variance=1e-8, sound_speed_std=0.0)
@@ -29,14 +29,17 @@ def test_initialises_without_prior(geometry):
 def test_mirror_ambiguity_kept_then_resolved():
     # The USV runs straight for the first 12 pings: the AUV and its mirror image across the
     # track give the same FOAs (and a constant-velocity observer leaves range poorly
-    # observable too). The tracker must not commit to either: no estimate, or an ambiguous one.
+    # observable too). The tracker must not commit to either: no estimate, an ambiguous one, or
+    # one still initialising (its covariance covering both).
     # Then the USV turns and the geometry tells them apart.
     foas, depths, truth = Scenario(steps=60, depth_std=0.01, usv_pattern="straight_then_zigzag").run()
     tracker = FoaTracker(CONFIG)
     estimates = feed(tracker, foas, depths)
     for e in estimates[:12]:
-        assert e is None or (e.hypotheses > 1 and e.status == STATUS_DEGRADED and "ambiguous" in e.reason)
-    assert tracker.counters["init_deferred"] + tracker.counters["init_ambiguous"] > 0
+        assert e is None or (e.hypotheses > 1 and e.status in (STATUS_DEGRADED, STATUS_INITIALIZING)
+                             and e.status != STATUS_TRACKING)
+    counts = tracker.counters_all
+    assert counts["init_deferred"] + counts["init_ambiguous"] > 0
     final = estimates[-1]
     assert final.hypotheses == 1 and final.status == STATUS_TRACKING
     assert np.linalg.norm(final.x[:3] - truth[-1][:3]) < 1.0
@@ -68,7 +71,7 @@ def test_initial_fit_process_noise_is_what_stepwise_prediction_accumulates():
     exactly what predicting step by step with eq. 6 accumulates (not one eq. 6 step as long as
     the whole window, which overstates the position variance ~7x for 12 pings)."""
     from foa_model import measurement_model as mm
-    from foa_estimator.estimator import accumulated_process_noise, process_noise
+    from foa_model.motion import accumulated_process_noise, process_noise
 
     times = np.array([0.0, 3.0, 6.1, 9.0, 12.0, 15.2, 18.0, 21.0])
     P = np.zeros((6, 6))

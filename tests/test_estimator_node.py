@@ -41,7 +41,8 @@ def test_estimator_node_tracks_in_lockstep(ros_context):
         cov = np.array(est.covariance).reshape(6, 6)
         assert np.all(np.isfinite(cov)) and np.min(np.linalg.eigvalsh(cov)) > 0
         assert all(math.isfinite(v) for v in (est.position.x, est.position.y, est.position.z))
-        assert est.status in (AuvStateEstimate.STATUS_TRACKING, AuvStateEstimate.STATUS_DEGRADED)
+        assert est.status in (AuvStateEstimate.STATUS_INITIALIZING, AuvStateEstimate.STATUS_TRACKING,
+                              AuvStateEstimate.STATUS_DEGRADED)
         assert est.header.frame_id == "enu" and est.method == "iterated_ekf"
     last = estimates[-1]
     # Truth at the emission tick, moved on to the FOA's reception stamp.
@@ -52,6 +53,7 @@ def test_estimator_node_tracks_in_lockstep(ros_context):
     sigma = math.sqrt(last.covariance[0] + last.covariance[7] + last.covariance[14])
     assert error < max(5.0, 4 * sigma), (error, sigma)
     assert last.num_foa_used == 8
+    assert last.status == AuvStateEstimate.STATUS_TRACKING and last.hypotheses == 1
 
 
 def test_estimator_node_rejects_bad_gps_and_foa(ros_context):

@@ -1,11 +1,11 @@
 """estimator_node: the FOA tracker as a ROS 2 node.
 
-Thin wrapper around estimator.FoaTracker: it converts GPS (NavSatFix -> enu with pymap3d and
-the `datum`), associates each FOA with the USV state at its reception stamp (linear
-interpolation between the GPS samples around it; extrapolation over at most
-`gps_max_extrapolation`; otherwise the FOA is dropped with a counted reason), feeds the tracker,
-and publishes every estimate as AuvStateEstimate, nav_msgs/Odometry and nav_msgs/Path, with
-every rejection counter on /diagnostics.
+Thin wrapper: it converts GPS (NavSatFix -> enu with pymap3d and the `datum`) and hands it to
+association.GpsAssociator, which gives the USV state at each FOA's reception stamp; feeds the
+tracker (tracker.FoaTracker); publishes every estimate as AuvStateEstimate, nav_msgs/Odometry
+and nav_msgs/Path; and publishes /diagnostics at 1 Hz in every state (status, reason, every
+counter), also before the first estimate. A LOST estimate carries the last good one's state
+(or is not published when there was none); Odometry and Path get only good estimates.
 
 In a lockstep simulation the node takes part in the handshake and processes each step's
 inputs when all of them have arrived; otherwise (live, or a bag played at a rate) it processes
@@ -15,7 +15,6 @@ will not be (the same rule in both modes, so a replay gives what a live run give
 
 from __future__ import annotations
 
-import bisect
 import sys
 from collections import Counter
 
@@ -31,8 +30,10 @@ from foa_common.lockstep import LockstepParticipant, ns_to_time, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
 from foa_common.qos import SENSOR_QOS, STATE_QOS
-from foa_estimator.estimator import (METHODS, STATUS_NAMES, DepthObservation, EstimatorConfig, FoaObservation,
-                                     FoaTracker)
+from foa_estimator.association import GpsAssociator
+from foa_estimator.config import METHODS, EstimatorConfig
+from foa_estimator.tracker import FoaTracker
+from foa_estimator.types import STATUS_LOST, STATUS_NAMES, DepthObservation, FoaObservation
 from foa_interfaces.msg import AuvStateEstimate, DepthReport, FoaMeasurement
 
 PARAMS = (
@@ -45,19 +46,24 @@ PARAMS = (
     Param("gate_probability", 0.9999, "NIS gate probability (chi-square, 1 dof)", "", low=0.5, high=0.999999),
     Param("search_radius", 600.0, "initial search radius around the USV", "m", low=10.0, high=10000.0),
     Param("search_grid_step", 10.0, "initial search grid step", "m", low=0.5, high=500.0),
-    Param("init_max_position_std", 10.0, "accept an initial solution this precise (horizontal std)", "m", low=0.1, high=1e4),
+    Param("tracking_max_position_std", 10.0, "horizontal position std above which the status stays INITIALIZING", "m", low=0.1, high=1e4),
+    Param("max_position_std", 1000.0, "an estimate less certain than this (horizontal std) is not published as a position: status LOST", "m", low=1.0, high=1e6),
+    Param("max_jump", 1000.0, "a jump beyond this plus the search speed x time is not published: status LOST, re-initialise", "m", low=1.0, high=1e6),
+    Param("max_hypotheses", 4, "modes (mirror solutions) carried at once", "", low=1, high=16),
     Param("prior_mean", [0.0], "optional prior [x y z vx vy vz] in enu ([0.0] = none)", "m, m/s"),
     Param("prior_covariance", [0.0], "diagonal of the prior's covariance ([0.0] = none)", "m^2, m^2/s^2"),
     Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
-    Param("gps_max_gap", 2.5, "GPS samples further apart than this do not bracket an FOA", "s", low=0.0, high=60.0, low_exclusive=True),
-    Param("gps_max_extrapolation", 1.0, "extrapolate the USV state at most this far past the last GPS sample", "s", low=0.0, high=60.0),
+    Param("gps_max_gap", 0.0, "GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval)", "s", low=0.0, high=60.0),
+    Param("gps_max_extrapolation", 0.0, "extrapolate the USV state at most this far past the last GPS sample (0: 1.5 x the measured GPS interval)", "s", low=0.0, high=60.0),
+    Param("gps_max_lead", 10.0, "an FOA stamped more than this after the newest GPS sample is a clock error: rejected", "s", low=0.0, high=3600.0, low_exclusive=True),
     Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True),
     Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True),
     Param("path_length", 1000, "poses kept in the published estimate path", "", low=1, high=1_000_000),
     Param("path_publish_every", 10, "publish the (growing) path every this many estimates; it is for display", "", low=1, high=1_000_000),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["auv_sim", "usv_sim"], "lockstep participants whose outputs this node reads"),
-    Param("step_period", 3.0, "lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay)", "s", low=0.0, high=600.0),
+    Param("step_period", 0.0, "lockstep step period of a simulation (0: ticks at any time, as in a replay; the estimator itself measures the ping interval from the stamps)", "s", low=0.0, high=600.0),
+    Param("diagnostics_period", 1.0, "period of /diagnostics, in every state", "s", low=0.01, high=3600.0),
     Param("foa_topic", "/usv/acoustic/foa", "FOA input"),
     Param("depth_topic", "/usv/acoustic/depth", "depth report input"),
     Param("gps_fix_topic", "/usv/gps/fix", "GPS fix input"),
@@ -79,8 +85,10 @@ def config_from_params(p) -> EstimatorConfig:
                              sound_speed_std=p["sound_speed_std"], accel_noise_variance=p["accel_noise_variance"],
                              init_accel_noise_variance=p["init_accel_noise_variance"] or None,
                              gate_probability=p["gate_probability"], search_radius=p["search_radius"],
-                             search_grid_step=p["search_grid_step"], init_max_position_std=p["init_max_position_std"],
-                             prior_mean=prior[0], prior_covariance=prior[1])
+                             search_grid_step=p["search_grid_step"],
+                             tracking_max_position_std=p["tracking_max_position_std"],
+                             max_position_std=p["max_position_std"], max_jump=p["max_jump"],
+                             max_hypotheses=p["max_hypotheses"], prior_mean=prior[0], prior_covariance=prior[1])
     try:
         config.validate()
     except ValueError as exc:
@@ -95,9 +103,7 @@ class EstimatorNode(Node):
         self.params = p = declare_all(self, PARAMS)
         self.tracker = FoaTracker(config_from_params(p))
         self.counters: Counter = Counter()
-        self._fixes: list = []       # (t, position enu, cov 3x3), time order
-        self._vels: list = []        # (t, velocity enu, cov 3x3)
-        self._pending: list = []     # FoaMeasurement awaiting GPS
+        self.association = GpsAssociator(p["gps_max_gap"], p["gps_max_extrapolation"], p["gps_max_lead"])
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=round(p["step_period"] * 1e9),
             same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"], bus=bus)
@@ -115,6 +121,8 @@ class EstimatorNode(Node):
         self._path.header.frame_id = "enu"
         self.estimates_published = 0
         self.last_estimate = None
+        self._last_status = None          # (status, reason) of the newest estimate
+        self._diag_timer = self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
 
     # ---- inputs -------------------------------------------------------------------------
     def _reject(self, reason: str, detail: str = ""):
@@ -133,7 +141,7 @@ class EstimatorNode(Node):
             if msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
                 self.counters["gps_fix_bad_covariance_defaulted"] += 1
             cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
-        self._insert(self._fixes, (t, position, cov))
+        self.association.add_fix(t, position, cov)
         self._after_gps()
 
     def _on_vel(self, msg: TwistWithCovarianceStamped):
@@ -146,108 +154,44 @@ class EstimatorNode(Node):
         if not np.all(np.isfinite(cov)) or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0):
             self.counters["gps_velocity_bad_covariance_defaulted"] += 1
             cov = np.eye(3) * self.params["default_gps_velocity_std"] ** 2
-        self._insert(self._vels, (t, velocity, cov))
+        self.association.add_velocity(t, velocity, cov)
         self._after_gps()
-
-    def _insert(self, buffer, sample):
-        if buffer and sample[0] < buffer[-1][0] - 60.0:
-            buffer.clear()          # the clock went back (a new run): old samples are void
-            self.counters["gps_time_jump_reset"] += 1
-        times = [s[0] for s in buffer]
-        i = bisect.bisect_left(times, sample[0])
-        if i < len(buffer) and buffer[i][0] == sample[0]:
-            buffer[i] = sample
-        else:
-            buffer.insert(i, sample)
-        while buffer and buffer[0][0] < buffer[-1][0] - 120.0:
-            buffer.pop(0)
 
     def _on_depth(self, msg: DepthReport):
         obs = DepthObservation(time_to_ns(msg.header.stamp) * 1e-9, msg.depth, msg.depth_variance, msg.sequence)
         self.tracker.add_depth(obs)
 
     def _on_foa(self, msg: FoaMeasurement):
-        self._pending.append(msg)
+        self.association.add_foa(time_to_ns(msg.header.stamp) * 1e-9, msg.ping_sequence, msg)
         if not self.lockstep.enabled:
-            self._process_pending(final=False)
+            self._process_pending()
 
     def _after_gps(self):
-        if not self.lockstep.enabled and self._pending:
-            self._process_pending(final=False)
+        if not self.lockstep.enabled and self.association.pending:
+            self._process_pending()
 
     def _on_step(self, tick):
         # The same rule as live: an FOA waits for the GPS sample after it (it may come in a
         # later step), so a replay gives what a live run gives.
-        self._process_pending(final=False)
+        self._process_pending()
 
-    # ---- association ----------------------------------------------------------------------
-    def _usv_state(self, buffer, t):
-        """(value, cov, status) of the USV at t from a GPS buffer: 'ok', 'wait' or 'none'."""
-        if not buffer:
-            return None, None, "wait"
-        times = [s[0] for s in buffer]
-        i = bisect.bisect_left(times, t)
-        gap = self.params["gps_max_gap"]
-        if i < len(buffer) and times[i] == t:
-            return buffer[i][1], buffer[i][2], "ok"
-        if 0 < i < len(buffer):
-            (t0, a, ca), (t1, b, cb) = buffer[i - 1], buffer[i]
-            if t1 - t0 <= gap:
-                w = (t - t0) / (t1 - t0)
-                return (1 - w) * a + w * b, np.maximum(ca, cb), "ok"
-            return None, None, "none"
-        if i == len(buffer):
-            return None, None, "wait"
-        return None, None, "none"          # before the first sample
-
-    def _process_pending(self, final: bool):
-        self._pending.sort(key=lambda m: (time_to_ns(m.header.stamp), m.ping_sequence))
-        keep = []
-        newest_foa = time_to_ns(self._pending[-1].header.stamp) * 1e-9 if self._pending else None
-        for msg in self._pending:
-            t = time_to_ns(msg.header.stamp) * 1e-9
-            p, p_cov, p_state = self._usv_state(self._fixes, t)
-            v, v_cov, v_state = self._usv_state(self._vels, t)
-            if p_state == "ok" and v_state == "ok":
-                self._feed(msg, t, p, v, p_cov, v_cov)
-                continue
-            if "none" in (p_state, v_state):
-                self._reject("foa_no_gps_nearby", f"at t={t:.3f}")
-                continue
-            # Waiting for a GPS sample after t: extrapolate once an FOA more than a GPS gap
-            # later shows that no sample will bracket this one in time.
-            if final or (newest_foa is not None and newest_foa - t > self.params["gps_max_gap"]):
-                extrapolated = self._extrapolate(t)
-                if extrapolated is None:
-                    self._reject("foa_no_gps_nearby", f"at t={t:.3f}")
-                else:
-                    self._feed(msg, t, *extrapolated)
-                continue
-            keep.append(msg)
-        self._pending = keep
-
-    def _extrapolate(self, t):
-        if not (self._fixes and self._vels):
-            return None
-        tf, p, p_cov = self._fixes[-1]
-        tv, v, v_cov = self._vels[-1]
-        limit = self.params["gps_max_extrapolation"]
-        if not (0 <= t - tf <= limit and 0 <= t - tv <= limit):
-            return None
-        self.counters["foa_gps_extrapolated"] += 1
-        return p + v * (t - tf), v, p_cov + v_cov * (t - tf) ** 2, v_cov
-
-    def _feed(self, msg, t, p, v, p_cov, v_cov):
-        obs = FoaObservation(t, msg.frequency, msg.carrier_frequency, msg.frequency_variance,
-                             np.asarray(p, dtype=float), np.asarray(v, dtype=float),
-                             np.asarray(p_cov, dtype=float), np.asarray(v_cov, dtype=float), msg.ping_sequence)
-        estimate = self.tracker.add_foa(obs)
-        if estimate is not None:
-            self._publish(estimate, msg)
+    def _process_pending(self):
+        for msg, t, usv in self.association.ready():
+            if usv.extrapolated:
+                self.get_logger().debug(f"FOA at t={t:.3f}: USV state extrapolated")
+            obs = FoaObservation(t, msg.frequency, msg.carrier_frequency, msg.frequency_variance, usv.position,
+                                 usv.velocity, usv.position_cov, usv.velocity_cov, msg.ping_sequence)
+            estimate = self.tracker.add_foa(obs)
+            if estimate is not None:
+                self._publish(estimate, msg)
 
     # ---- outputs --------------------------------------------------------------------------
     def _publish(self, estimate, foa_msg):
         x, P = estimate.x, estimate.P
+        self._last_status = (estimate.status, estimate.reason)
+        if x is None:                 # LOST before any good estimate: nothing to carry
+            self.counters["lost_without_estimate"] += 1
+            return
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
             self.counters["output_suppressed_nonfinite"] += 1
             return
@@ -268,7 +212,15 @@ class EstimatorNode(Node):
         msg.num_foa_used = estimate.num_foa
         msg.num_depth_used = estimate.num_depth
         msg.normalized_innovation_squared = float(estimate.nis)
+        msg.reason = estimate.reason
+        msg.hypotheses = int(estimate.hypotheses)
+        msg.dominant_weight = float(estimate.dominant_weight)
+        msg.track_id = int(estimate.track_id)
         self._estimate_pub.publish(msg)
+        self.last_estimate = msg
+        self.estimates_published += 1
+        if estimate.status == STATUS_LOST:
+            return                    # Odometry and Path show only good estimates
         odom = Odometry()
         odom.header = msg.header
         odom.child_frame_id = "auv_estimate"
@@ -290,30 +242,38 @@ class EstimatorNode(Node):
         self._path.poses.append(pose)
         del self._path.poses[:-self.params["path_length"]]
         self._path.header.stamp = msg.header.stamp
-        self.estimates_published += 1
         if self.estimates_published % self.params["path_publish_every"] == 1 or self.params["path_publish_every"] == 1:
             self._path_pub.publish(self._path)
-        self.last_estimate = msg
-        self._publish_diagnostics(msg, estimate)
 
-    def _publish_diagnostics(self, msg, estimate):
+    def publish_diagnostics(self):
+        """Status, reason and every counter, in every state (also before any estimate)."""
         status = DiagnosticStatus()
         status.name = f"{self.get_name()}: AUV estimate"
         status.hardware_id = "foa_estimator"
-        status.level = {0: DiagnosticStatus.WARN, 1: DiagnosticStatus.OK, 2: DiagnosticStatus.WARN,
-                        3: DiagnosticStatus.ERROR}[estimate.status]
-        status.message = STATUS_NAMES[estimate.status] + (f": {estimate.reason}" if estimate.reason else "")
-        counts = Counter(self.counters)
-        counts.update(self.tracker.counters)
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(counts.items())]
+        if self._last_status is None:
+            status.level = DiagnosticStatus.WARN
+            pending = len(self.association.pending)
+            status.message = (f"initializing: no estimate yet ({len(self.tracker._pool)} FOAs collected, "
+                              f"{pending} awaiting GPS)")
+        else:
+            code, reason = self._last_status
+            status.level = {0: DiagnosticStatus.WARN, 1: DiagnosticStatus.OK, 2: DiagnosticStatus.WARN,
+                            3: DiagnosticStatus.ERROR}[code]
+            status.message = STATUS_NAMES[code] + (f": {reason}" if reason else "")
+        values = [KeyValue(key="estimates_published", value=str(self.estimates_published))]
+        interval = self.tracker.ping_interval()
+        values.append(KeyValue(key="ping_interval_s", value="unknown" if interval is None else f"{interval:.3f}"))
+        values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.all_counters().items())]
+        status.values = values
         array = DiagnosticArray()
-        array.header.stamp = msg.header.stamp
+        array.header.stamp = self.get_clock().now().to_msg()
         array.status = [status]
         self._diag_pub.publish(array)
 
     def all_counters(self) -> Counter:
         counts = Counter(self.counters)
-        counts.update(self.tracker.counters)
+        counts.update(self.association.counters)
+        counts.update(self.tracker.counters_all)
         return counts
 
 

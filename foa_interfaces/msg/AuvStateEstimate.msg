@@ -10,8 +10,12 @@ std_msgs/Header header
 uint8 STATUS_INITIALIZING = 0   # not enough measurements yet, or initial search running
 uint8 STATUS_TRACKING = 1       # estimate from a full window, innovations consistent
 uint8 STATUS_DEGRADED = 2       # estimate propagated or partly observed (gap, rejections, ambiguity)
-uint8 STATUS_LOST = 3           # estimate no longer trustworthy; re-initialising
+uint8 STATUS_LOST = 3           # estimate no longer trustworthy; re-initialising. position,
+                                # velocity and covariance are then those of the last good
+                                # estimate (not propagated); with no good estimate yet, none
+                                # is published. Never a position that failed the output checks.
 uint8 status
+string reason                   # why the status is what it is (empty when tracking)
 
 string method                   # estimator that produced this, e.g. "rolling_sequential_ekf"
 
@@ -30,3 +34,10 @@ float64[6] crlb
 uint32 num_foa_used             # FOA measurements in the window behind this estimate
 uint32 num_depth_used           # depth reports used in this update
 float64 normalized_innovation_squared  # NIS of the newest FOA innovation [-]; NaN if none
+
+# Ambiguity: the track carries every mode the measurements cannot yet tell apart (e.g. the
+# mirror solutions of a symmetric geometry). The published state is the dominant mode; while
+# ambiguous its covariance includes the modes' spread.
+uint32 hypotheses               # modes carried (1: unambiguous)
+float64 dominant_weight         # normalised likelihood weight of the published mode [0, 1]
+uint32 track_id                 # increments at every (re-)initialisation

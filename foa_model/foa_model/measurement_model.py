@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from foa_model.state_layout import POSITION, STATE_DIM, VELOCITY, Z
-
 from foa_model import compiled
+from foa_model.state_layout import POSITION, STATE_DIM, VELOCITY, Z
+from foa_model.motion import transition, window_states  # noqa: F401  (the model's motion half)
 
 #: Below this AUV-USV distance [m] the propagation direction is undefined.
 MIN_DISTANCE = compiled.MIN_DISTANCE
@@ -150,32 +150,6 @@ def foa_noise_variance(distance, f0, **kwargs) -> np.ndarray:
     return 10.0 ** (foa_noise_variance_db(distance, f0, **kwargs) / 10.0)
 
 
-def transition(dt) -> np.ndarray:
-    """Constant-velocity transition Phi(dt) = [[I, dt I], [0, I]], shape (..., 6, 6).
-
-    dt < 0 propagates backwards: Phi(-k T0) is the paper's B^k (eq. 13).
-    """
-    dt = np.asarray(dt, dtype=float)
-    phi = np.broadcast_to(np.eye(STATE_DIM), dt.shape + (STATE_DIM, STATE_DIM)).copy()
-    for axis in range(3):
-        phi[..., axis, 3 + axis] = dt
-    return phi
-
-
-def window_states(x_u, dt) -> np.ndarray:
-    """The AUV states at the window's measurement times, x(t_i + dt_k) = Phi(dt_k) x(t_i).
-
-    x_u: (..., 6) state at the window's reference time; dt: (..., N) offsets [s] (<= 0 for a
-    past window). Returns (..., N, 6).
-    """
-    x_u = np.asarray(x_u, dtype=float)
-    dt = np.asarray(dt, dtype=float)
-    states = np.repeat(x_u[..., None, :], dt.shape[-1], axis=-2)
-    states = np.broadcast_to(states, np.broadcast_shapes(states.shape, dt.shape + (STATE_DIM,))).copy()
-    states[..., POSITION] += dt[..., None] * states[..., VELOCITY]
-    return states
-
-
 def window_jacobian(x_u, dt, p_s, v_s, f0, c0) -> np.ndarray:
     """H_k = dg/dx(t_k) Phi(dt_k), the window's FOA rows w.r.t. x_u(t_i); shape (..., N, 6)."""
     states = window_states(x_u, dt)
@@ -283,3 +257,32 @@ def crlb(info, max_condition=DEFAULT_MAX_CONDITION) -> CrlbResult:
         reason = np.where(observable, "", "rank-deficient or ill-conditioned")
     return CrlbResult(bound, observable, rank, condition, reason)
 
+
+
+@dataclass(frozen=True)
+class FoaMeasurementModel:
+    """The FOA measurement model as an object handed to the filters (Stone Soup's shape):
+    `predict(x, tau, ...)` gives the FOA predicted for a ping received tau seconds after the
+    time of state x, its row w.r.t. x and its effective variance (acoustic + USV velocity +
+    USV position + sound speed), all from compiled.foa_measurement. The planner's information
+    uses the same core, so both count the same sensor."""
+
+    sound_speed: float = 1500.0
+    sound_speed_std: float = 1.0
+    k_e_db: float = DEFAULT_K_E_DB
+    reference_distance: float = DEFAULT_REFERENCE_DISTANCE
+    path_loss_exponent: float = DEFAULT_PATH_LOSS_EXPONENT
+    min_variance: float = 1e-12
+    model_delay: bool = True
+
+    def predict(self, x, tau, usv_position, usv_velocity, carrier_frequency, given_variance,
+                usv_position_cov, usv_velocity_cov):
+        """(g [Hz], h (6,), R [Hz^2]); raises MeasurementModelError where eq. 9 is undefined."""
+        h = np.empty(STATE_DIM)
+        status, g, R = compiled.foa_measurement(
+            x, tau, usv_position, usv_velocity, carrier_frequency, self.sound_speed, self.model_delay,
+            given_variance, usv_velocity_cov, usv_position_cov, self.sound_speed_std ** 2, self.k_e_db,
+            self.path_loss_exponent, self.reference_distance, self.min_variance, h)
+        if status != compiled.OK:
+            raise MeasurementModelError(compiled.STATUS_REASONS[status])
+        return g, h, R

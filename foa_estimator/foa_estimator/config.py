@@ -1,0 +1,93 @@
+"""EstimatorConfig: every number the estimator core uses, with its unit and why its default
+holds beyond our own simulator (estimator.yaml documents the same for the node).
+
+Nothing here assumes the ping interval T0, the carrier f0, the depth, the datum or the GPS
+rate: the ping interval is measured from the FOA stamps (gaps are counted in measured ping
+intervals), the carrier comes with every message, the depth from the depth reports (or a
+search over depths without them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+METHODS = ("iterated_ekf", "rolling_sequential_ekf", "ekf")
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    method: str = "iterated_ekf"
+    window_size: int = 8                   # N FOA measurements per window (>= 6)
+    sound_speed: float = 1500.0            # c0 [m/s]
+    sound_speed_std: float = 1.0           # sigma_c [m/s]: seasonal/depth variation of c around c0
+    accel_noise_variance: float = 1e-3     # the filter's sigma_u_a^2 [m^2/s^4]
+    # sigma_u_a^2 the initial constant-velocity fit allows for (None: accel_noise_variance).
+    init_accel_noise_variance: Optional[float] = None
+    k_e_db: float = -100.0                 # eqs. 11-12 (the paper's values)
+    reference_distance: float = 1.0
+    path_loss_exponent: float = 2.0
+    gate_probability: float = 0.9999       # NIS gate (chi-square, 1 dof)
+    depth_gate_probability: float = 0.9999
+    iterations: int = 5                    # iterated EKF Gauss-Newton steps
+    widen_after_rejections: int = 4        # consecutive gated FOAs before widening P
+    reinit_after_rejections: int = 10      # ... before declaring lost and re-initialising
+    covariance_inflation: float = 10.0     # factor on P when widening
+    degraded_missed_pings: float = 5.0     # ping intervals without an accepted FOA: degraded
+    lost_missed_pings: float = 60.0        # ping intervals without an accepted FOA: lost, re-initialise
+    time_jump_tolerance: float = 1.0       # [s] a stamp this far before the window: clock reset
+    search_radius: float = 600.0           # [m] initial search around the USV (acoustic range of a modem-class link)
+    search_grid_step: float = 10.0         # [m]
+    search_max_speed: float = 4.0          # [m/s] AUV speed bound of the search (survey AUVs: 1-2.5 m/s)
+    search_max_depth: float = 300.0        # [m], used only without a depth report
+    init_candidates: int = 8               # grid optima refined by least squares
+    init_max_measurements: int = 40        # FOAs the batch initial fit may use (>= window_size)
+    init_retry_every: int = 4              # FOAs between batch fits while the track is initialising
+    init_outlier_sigma: float = 4.0        # residuals beyond this are trimmed from the initial fit
+    init_fit_probability: float = 1e-6     # a fit whose chi-square p-value is below this is refused
+    init_covariance_inflation: float = 1.0  # variance factor on the initial fit's covariance
+    init_hypothesis_chi2: float = 18.0     # keep initial optima within this chi-square of the best (2 x resolve_log_ratio)
+    max_hypotheses: int = 4                # modes carried at once
+    resolve_log_ratio: float = 9.0         # log likelihood ratio at which the dominant mode wins
+    prune_log_ratio: float = 30.0          # a mode this far behind is dropped at once
+    runner_up_probation: int = 30          # FOAs the runner-up is still tested after resolving
+    tracking_max_position_std: float = 10.0  # [m] above this horizontal std the status stays INITIALIZING
+    consistency_window: int = 20           # FOAs in the NIS consistency monitor
+    consistency_probability: float = 0.999  # chi-square band of the summed NIS
+    consistency_reinit_after: int = 20     # FOAs the monitor may stay above its band before re-initialising
+    min_foa_spacing: float = 0.25          # FOAs closer than this fraction of the ping interval: rate-limited
+    max_position_std: float = 1000.0       # [m] an estimate less certain than this is not published
+    max_jump: float = 1000.0               # [m] beyond max speed x time: a jump, not published
+    prior_mean: Optional[Tuple[float, ...]] = None        # optional (6,) prior
+    prior_covariance: Optional[Tuple[float, ...]] = None  # diagonal (6,) of the prior
+    min_variance: float = 1e-12
+    model_delay: bool = True               # the ping was emitted l / c0 before its reception
+
+    def validate(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.window_size < 6:
+            raise ValueError(f"window_size must be >= 6 (6 unknowns), got {self.window_size}")
+        for name in ("sound_speed", "search_radius", "search_grid_step", "covariance_inflation",
+                     "init_covariance_inflation", "max_position_std", "max_jump", "tracking_max_position_std",
+                     "degraded_missed_pings", "lost_missed_pings"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("max_hypotheses", "consistency_window", "iterations", "init_retry_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.init_max_measurements < self.window_size:
+            raise ValueError("init_max_measurements must be >= window_size")
+        if not 0 < self.gate_probability < 1:
+            raise ValueError("gate_probability must be in (0, 1)")
+        if not 0 < self.consistency_probability < 1:
+            raise ValueError("consistency_probability must be in (0, 1)")
+        if (self.prior_mean is None) != (self.prior_covariance is None):
+            raise ValueError("prior_mean and prior_covariance go together")
+        if self.prior_mean is not None and (len(self.prior_mean) != 6 or len(self.prior_covariance) != 6
+                                            or min(self.prior_covariance) <= 0):
+            raise ValueError("prior needs 6 means and 6 positive variances")
+
+    @property
+    def init_accel_variance(self) -> float:
+        return self.accel_noise_variance if self.init_accel_noise_variance is None else self.init_accel_noise_variance

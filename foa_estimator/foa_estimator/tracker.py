@@ -1,0 +1,532 @@
+"""The track manager: combines the initiator and an updater into the AUV track, and decides
+what is published (Stone Soup's tracker role; robot_localization's defensive habits).
+
+Per FOA (`FoaTracker.add_foa`):
+- input checks (non-finite, negative variance, implausible Doppler), duplicates, a clock that
+  went back (reset), and a rate limit: an FOA closer in time than `min_foa_spacing` ping
+  intervals to one already held is dropped and counted, so a burst of bogus FOAs costs
+  bounded CPU and cannot flood the track;
+- before a track exists: collect a batch and ask the initiator, from `window_size` FOAs on,
+  every `init_retry_every` FOAs until it finds a hypothesis, which is published at once;
+- with a track: every hypothesis (mode) is predicted, updated with the depth reports and the
+  FOA, and re-weighted by the FOA's likelihood. While the track is still initialising the
+  batch fit is redone on the growing batch (up to `init_max_measurements`), which handles the
+  nonlinearity better than the filter's recursion. Modes are pruned when far behind; the
+  ambiguity is resolved when the dominant mode leads by `resolve_log_ratio`, and the runner-up
+  is still tested for `runner_up_probation` FOAs (a later reversal stays possible);
+- gating with widening and re-initialisation after runs of rejections; a consistency monitor
+  (summed NIS of the last `consistency_window` accepted FOAs against its chi-square band) that
+  degrades the status and, if it persists, re-initialises from the recent FOAs; a gap of
+  `lost_missed_pings` measured ping intervals re-initialises too;
+- output checks: an estimate whose horizontal std exceeds `max_position_std`, or that jumps
+  more than `max_jump` beyond what `search_max_speed` allows, is never published as a
+  position: the status becomes LOST and the estimate carries the last good one (or none).
+The ping interval is measured from the stamps (median spacing), never assumed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from dataclasses import dataclass, replace
+from typing import List, Optional, Tuple
+
+import numpy as np
+from scipy.stats import chi2
+
+from foa_estimator.config import EstimatorConfig
+from foa_estimator.initiator import FoaInitiator
+from foa_estimator.types import (STATUS_DEGRADED, STATUS_INITIALIZING, STATUS_LOST, STATUS_TRACKING,
+                                 DepthObservation, Estimate, FoaObservation, GaussianHypothesis)
+from foa_estimator.updaters import make_updater
+from foa_model import compiled
+from foa_model.measurement_model import MeasurementModelError
+from foa_model.state_layout import STATE_DIM
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """Everything the tracker changes per FOA (immutable, so snapshots are cheap)."""
+
+    time: float = -math.inf
+    hypotheses: Tuple[GaussianHypothesis, ...] = ()
+    depth_cursor: float = -math.inf          # newest depth sample time already used
+    consecutive_rejections: int = 0
+    recent_rejections: Tuple[bool, ...] = ()  # gate outcomes of the last FOAs (True = rejected)
+    last_accepted: float = -math.inf
+    resolved_for: int = -1                   # FOAs since the ambiguity was resolved (-1: not resolved)
+    inconsistent_for: int = 0                # FOAs the consistency monitor has been above its band
+    batch: bool = False                      # still initialising: the batch fit is redone
+    lost: bool = False
+
+    @property
+    def initialised(self) -> bool:
+        return bool(self.hypotheses)
+
+
+def _mixture(hypotheses):
+    """(weights normalised, the dominant's mean, covariance with the modes' spread)."""
+    logw = np.array([h.log_weight for h in hypotheses])
+    w = np.exp(logw - logw.max())
+    w /= w.sum()
+    dom = hypotheses[int(np.argmax(logw))]
+    P = dom.P.copy()
+    for wi, h in zip(w, hypotheses):
+        d = h.x - dom.x
+        P += wi * np.outer(d, d)
+    return w, dom, P
+
+
+class FoaTracker:
+    """Stateful, deterministic estimator: feed observations in any order, read estimates."""
+
+    def __init__(self, config: EstimatorConfig = EstimatorConfig()):
+        config.validate()
+        self.config = config
+        self.updater = make_updater(config)
+        self.initiator = FoaInitiator(config, self.updater.model)
+        self._consistency_limit = float(chi2.ppf(config.consistency_probability, config.consistency_window))
+        self.counters: Counter = Counter()
+        self.track_id = 0
+        self.last_good: Optional[Estimate] = None
+        self.reset()
+
+    # ---- bookkeeping --------------------------------------------------------------------
+    def reset(self) -> None:
+        self.state = TrackState()
+        self.window: List[FoaObservation] = []          # last N processed FOAs, in time order
+        self.snapshots: List[TrackState] = []           # state before each window entry
+        self.depths: List[DepthObservation] = []        # recent depth reports, time order
+        self._pool: List[FoaObservation] = []           # FOAs collected for initialisation
+        self._batch: List[FoaObservation] = []          # FOAs since the track started (batch refits)
+        self._stamps: deque = deque(maxlen=25)          # recent processed stamps (ping interval)
+        self._consecutive_too_old = 0
+        self._attempted = False
+        self._since_attempt = 0
+
+    @property
+    def counters_all(self) -> Counter:
+        counts = Counter(self.counters)
+        counts.update(self.initiator.counters)
+        return counts
+
+    def ping_interval(self) -> Optional[float]:
+        """The AUV's ping interval [s] measured from the stamps (median spacing), None while unknown."""
+        times = sorted(self._stamps)
+        if len(times) < 3:
+            return None
+        diffs = np.diff(times)
+        diffs = diffs[diffs > 1e-6]
+        return float(np.median(diffs)) if len(diffs) >= 2 else None
+
+    def _held_times(self):
+        return [o.time for o in self.window] + [o.time for o in self._pool]
+
+    # ---- input validation ---------------------------------------------------------------
+    def _valid_foa(self, obs: FoaObservation) -> bool:
+        arrays = (obs.usv_position, obs.usv_velocity, obs.usv_position_cov, obs.usv_velocity_cov)
+        scalars = (obs.time, obs.frequency, obs.carrier_frequency, obs.variance)
+        if not all(math.isfinite(v) for v in scalars) or not all(np.all(np.isfinite(a)) for a in arrays):
+            self.counters["foa_nonfinite"] += 1
+            return False
+        if obs.variance < 0:
+            self.counters["foa_negative_variance"] += 1
+            return False
+        if obs.carrier_frequency <= 0 or obs.frequency <= 0:
+            self.counters["foa_nonpositive_frequency"] += 1
+            return False
+        if abs(obs.frequency / obs.carrier_frequency - 1.0) > 0.05:
+            # Over 5 % Doppler needs 75 m/s radial speed: not a vehicle, a wrong unit or carrier.
+            self.counters["foa_implausible_doppler"] += 1
+            return False
+        return True
+
+    def add_depth(self, obs: DepthObservation) -> bool:
+        if not (math.isfinite(obs.time) and math.isfinite(obs.depth) and math.isfinite(obs.variance)):
+            self.counters["depth_nonfinite"] += 1
+            return False
+        if obs.variance <= 0:
+            self.counters["depth_nonpositive_variance"] += 1
+            return False
+        if obs.depth < -10.0:
+            self.counters["depth_above_surface"] += 1
+            return False
+        if any(d.time == obs.time for d in self.depths):
+            self.counters["depth_duplicate"] += 1
+            return False
+        self.depths.append(obs)
+        self.depths.sort(key=lambda d: d.time)
+        # Keep what any window or batch may still use; what is kept must not depend on when a
+        # report arrived, only on the FOAs held.
+        held = self._held_times() + [o.time for o in self._batch]
+        if held:
+            self.depths = [d for d in self.depths if d.time >= min(held) - 60.0]
+        self.depths = self.depths[-500:]
+        return True
+
+    # ---- the main entry -----------------------------------------------------------------
+    def add_foa(self, obs: FoaObservation) -> Optional[Estimate]:
+        """Process one FOA; returns the new estimate, or None while none can be made."""
+        if not self._valid_foa(obs):
+            return None
+        if self._is_time_jump(obs.time):
+            # The clock went back past the window (a bag loop, a restarted simulation): this is
+            # a new run, not a stream of late messages. Start over instead of rejecting it all.
+            self.counters["time_jump_reset"] += 1
+            self.reset()
+        held = self._held_times()
+        if any(o.time == obs.time and o.sequence == obs.sequence for o in self.window + self._pool):
+            self.counters["foa_duplicate"] += 1
+            return None
+        interval = self.ping_interval()
+        if interval is not None and held:
+            nearest = min(abs(obs.time - t) for t in held)
+            if nearest < self.config.min_foa_spacing * interval:
+                self.counters["foa_rate_limited"] += 1
+                return None
+        if not self.state.initialised:
+            return self._initialise_with(obs)
+        if interval is not None and obs.time - self.state.last_accepted > self.config.lost_missed_pings * interval:
+            # Nothing accepted for many pings (a gap in the data, a long outage): the
+            # constant-velocity prediction is void. Start again from what comes next.
+            self.counters["lost_gap_reinitialise"] += 1
+            lost = self._lost_estimate(obs.time, "gap: re-initialising")
+            self._restart([])
+            self._initialise_with(obs)
+            return lost
+        if obs.time < self.window[0].time:
+            self.counters["foa_older_than_window"] += 1
+            self._consecutive_too_old += 1
+            return None
+        self._consecutive_too_old = 0
+        if obs.time < self.window[-1].time:
+            return self._reprocess_with(obs)
+        return self._process(obs)
+
+    def _is_time_jump(self, t: float) -> bool:
+        times = self._held_times()
+        if not times:
+            return False
+        newest, oldest = max(times), min(times)
+        span = max(newest - oldest, self.config.time_jump_tolerance)
+        far_back = t < oldest - max(2.0 * span, self.config.time_jump_tolerance)
+        # A few FOAs in a row older than the window also mean the clock went back.
+        repeated = t < oldest and self._consecutive_too_old >= 2
+        return far_back or repeated
+
+    def _reprocess_with(self, obs: FoaObservation) -> Estimate:
+        """An FOA inside the window but out of order: roll back and redo in time order."""
+        self.counters["foa_out_of_order_reprocessed"] += 1
+        index = next(i for i, o in enumerate(self.window) if o.time > obs.time)
+        later = self.window[index:]
+        self.state = self.snapshots[index]
+        del self.window[index:]
+        del self.snapshots[index:]
+        self._batch = [b for b in self._batch if not any(b is o for o in later)]
+        result = self._process(obs)
+        for o in later:
+            if self.state.initialised:
+                result = self._process(o) or result
+        return result
+
+    # ---- one FOA on the track -----------------------------------------------------------
+    def _enter_window(self, obs: FoaObservation) -> None:
+        self.snapshots.append(self.state)
+        self.window.append(obs)
+        self._stamps.append(obs.time)
+        if len(self.window) > self.config.window_size:
+            del self.window[0]
+            del self.snapshots[0]
+
+    def _process(self, obs: FoaObservation) -> Optional[Estimate]:
+        if self.state.batch:
+            return self._process_batch(obs)
+        cfg = self.config
+        self._enter_window(obs)
+        state = self.state
+        interval = self.ping_interval()
+        gap = obs.time - state.last_accepted
+        updated, outcomes, used_depth = [], [], 0
+        for h in state.hypotheses:
+            x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
+            P = compiled.make_pd(P, cfg.min_variance)
+            x, P, used_depth = self._depth_updates(x, P, state.depth_cursor, obs.time)
+            outcome = self.updater.update(x, P, obs, self.window, obs.time)
+            if outcome.outcome == "undefined":
+                self.counters["foa_model_undefined"] += 1
+            nis = (h.nis + (outcome.nis,))[-cfg.consistency_window:] if outcome.accepted else h.nis
+            updated.append(GaussianHypothesis(outcome.x, outcome.P, h.log_weight + outcome.log_likelihood, nis))
+            outcomes.append(outcome)
+        order = sorted(range(len(updated)), key=lambda i: -updated[i].log_weight)
+        updated = [updated[i] for i in order]
+        outcomes = [outcomes[i] for i in order]
+        accepted, nis = outcomes[0].accepted, outcomes[0].nis
+        hyps, resolved_for, reason = self._manage_modes(updated, state.resolved_for, order[0] != 0)
+        depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
+        rejections = 0 if accepted else state.consecutive_rejections + 1
+        recent = (state.recent_rejections + (not accepted,))[-20:]
+        if not accepted:
+            self.counters["foa_gated_outlier"] += 1
+        # Consistency: the dominant mode's summed NIS against its chi-square band.
+        history = hyps[0].nis
+        inconsistent = len(history) >= cfg.consistency_window and sum(history) > self._consistency_limit
+        inconsistent_for = state.inconsistent_for + 1 if inconsistent else 0
+        lost_reason = ""
+        if rejections >= cfg.reinit_after_rejections or sum(recent) >= cfg.reinit_after_rejections:
+            lost_reason = f"{sum(recent)} of the last {len(recent)} FOAs rejected: re-initialising"
+            self.counters["lost_rejections_reinitialise"] += 1
+        elif inconsistent_for >= cfg.consistency_reinit_after:
+            lost_reason = "innovations inconsistent with the track: re-initialising"
+            self.counters["lost_inconsistent_reinitialise"] += 1
+        elif rejections == cfg.widen_after_rejections:
+            self.counters["covariance_widened"] += 1
+            hyps = [replace(h, P=h.P * cfg.covariance_inflation) for h in hyps]
+            reason = f"{rejections} FOAs rejected in a row: covariance widened"
+        elif inconsistent:
+            reason = reason or f"innovations above their {cfg.consistency_probability:.3g} band"
+            self.counters["consistency_degraded"] += 1
+        self.state = TrackState(obs.time, tuple(hyps), depth_cursor, rejections, recent,
+                                obs.time if accepted else state.last_accepted, resolved_for, inconsistent_for,
+                                False, False)
+        if lost_reason:
+            estimate = self._lost_estimate(obs.time, lost_reason)
+            self._restart(self.window[-cfg.window_size:])
+            return estimate
+        degraded_gap = cfg.degraded_missed_pings * interval if interval else math.inf
+        if not reason and gap > degraded_gap:
+            reason = f"{gap:.0f} s since the last accepted FOA"
+        if not reason and not accepted:
+            reason = "FOA rejected by the gate"
+        return self._estimate(obs.time, nis, accepted, used_depth, reason)
+
+    def _depth_updates(self, x, P, cursor, now):
+        used = 0
+        rolling = self.updater.reuses_newest_depth
+        newest = self._newest_depth(now)
+        for d in self.depths:
+            if not (cursor < d.time <= now + 1e-9):
+                continue
+            if rolling and d is not newest:
+                continue
+            x, P, ok = self.updater.depth_update(x, P, d, now)
+            if ok:
+                used += 1
+            else:
+                self.counters["depth_gated_outlier"] += 1
+        if rolling and newest is not None and newest.time <= cursor:
+            # The paper's window always holds the latest depth, used again at every window.
+            x, P, ok = self.updater.depth_update(x, P, newest, now)
+            used += int(ok)
+        return x, P, used
+
+    def _newest_depth(self, now):
+        for d in reversed(self.depths):
+            if d.time <= now + 1e-9:
+                return d
+        return None
+
+    def _manage_modes(self, hyps, resolved_for, dominant_changed):
+        """Prune, merge, resolve: returns (modes best first, resolved_for, reason)."""
+        cfg = self.config
+        best = hyps[0].log_weight
+        kept = [hyps[0]]
+        for h in hyps[1:]:
+            if best - h.log_weight > cfg.prune_log_ratio:
+                self.counters["mode_pruned"] += 1
+                continue
+            d = h.x - kept[0].x
+            try:
+                if float(d @ np.linalg.solve(kept[0].P, d)) < 1.0:   # the same mode twice: merge
+                    self.counters["mode_merged"] += 1
+                    continue
+            except np.linalg.LinAlgError:
+                pass
+            kept.append(h)
+        kept = kept[:cfg.max_hypotheses]
+        reason = ""
+        if dominant_changed:
+            self.counters["mode_reversal"] += 1
+        if len(kept) == 1:
+            return kept, (resolved_for + 1 if resolved_for >= 0 else 0), reason
+        lead = kept[0].log_weight - kept[1].log_weight
+        if lead >= cfg.resolve_log_ratio:
+            if resolved_for < 0:
+                self.counters["ambiguity_resolved"] += 1
+            resolved_for += 1
+            if resolved_for >= cfg.runner_up_probation:
+                self.counters["runner_up_dropped"] += 1
+                kept = kept[:1]
+            return kept, resolved_for, reason
+        if resolved_for >= 0:
+            # The runner-up came back within the decisive ratio: the resolution is reopened.
+            self.counters["ambiguity_reopened"] += 1
+        return kept, -1, f"ambiguous: {len(kept)} hypotheses"
+
+    # ---- initialisation -----------------------------------------------------------------
+    def _initialise_with(self, obs: FoaObservation) -> Optional[Estimate]:
+        cfg = self.config
+        self._pool.append(obs)
+        self._pool.sort(key=lambda o: o.time)
+        self._pool = self._pool[-cfg.init_max_measurements:]
+        self._stamps.append(obs.time)
+        if cfg.prior_mean is not None and self.track_id == 0:
+            # The prior describes the start only: after a loss the track re-initialises from
+            # the measurements.
+            x0 = np.asarray(cfg.prior_mean, dtype=float)
+            P0 = np.diag(cfg.prior_covariance)
+            pool, self._pool = self._pool, []
+            self._start([GaussianHypothesis(x0, P0)], pool[0].time, batch=False)
+            result = None
+            for o in pool:
+                result = self._process(o) or result
+            return result
+        if len(self._pool) < cfg.window_size:
+            return None
+        # The global search is the expensive part: retry it every few FOAs, not every one.
+        self._since_attempt += 1
+        if self._attempted and self._since_attempt < cfg.init_retry_every:
+            return None
+        self._attempted, self._since_attempt = True, 0
+        hypotheses = self.initiator.initiate(self._pool, self.depths)
+        if not hypotheses:
+            self.counters["init_deferred"] += 1
+            return None
+        pool, self._pool = self._pool, []
+        newest = pool[-1].time
+        self._start(hypotheses, newest, batch=True)
+        self._batch = list(pool)
+        # The batch that initialised the state seeds the rolling window; it is not reused
+        # by the consistent methods (its information is already in the initial covariance).
+        for o in pool[-cfg.window_size:]:
+            self.snapshots.append(self.state)
+            self.window.append(o)
+        self.state = replace(self.state, depth_cursor=max([-math.inf] + [d.time for d in self.depths
+                                                                         if d.time <= newest]))
+        return self._estimate(newest, float("nan"), True, 0, "")
+
+    def _start(self, hypotheses, time, batch):
+        ordered = sorted(hypotheses, key=lambda h: -h.log_weight)
+        self.state = TrackState(time=time, hypotheses=tuple(ordered), last_accepted=time, batch=batch)
+        self.track_id += 1
+        self.counters["initialised"] += 1
+
+    def _process_batch(self, obs: FoaObservation) -> Estimate:
+        """While initialising: the track is the batch fit itself, redone at every FOA on the
+        growing batch (a moving-horizon estimate, robust to the nonlinearity the filter's
+        recursion would meet with a broad covariance): locally from the current modes, and
+        globally every `init_retry_every` FOAs. The batch phase ends when the track is
+        precise and unambiguous, or the batch is full; the filter takes over from there."""
+        cfg = self.config
+        self._enter_window(obs)
+        state = self.state
+        self._batch.append(obs)
+        self._batch = self._batch[-cfg.init_max_measurements:]
+        predicted = []
+        for h in state.hypotheses:
+            x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
+            predicted.append(GaussianHypothesis(x, P, h.log_weight))
+        seeds = [h.x for h in predicted]
+        if len(self._batch) % cfg.init_retry_every == 0:
+            hyps = self.initiator.initiate(self._batch, self.depths, extra_seeds=seeds)
+            self.counters["init_batch_search"] += 1
+        else:
+            hyps = self.initiator.refine(seeds, self._batch, self.depths)
+        accepted = bool(hyps)
+        if not hyps:
+            self.counters["init_batch_fit_failed"] += 1
+            hyps = predicted
+        hyps = sorted(hyps, key=lambda h: -h.log_weight)
+        lead = hyps[0].log_weight - hyps[1].log_weight if len(hyps) > 1 else math.inf
+        resolved = lead >= cfg.resolve_log_ratio
+        if resolved and len(hyps) > 1 and state.resolved_for < 0:
+            self.counters["ambiguity_resolved"] += 1
+        resolved_for = state.resolved_for + 1 if resolved and state.resolved_for >= 0 else (0 if resolved else -1)
+        std = math.sqrt(max(hyps[0].P[0, 0], hyps[0].P[1, 1]))
+        done = len(self._batch) >= cfg.init_max_measurements or (std <= cfg.tracking_max_position_std and resolved)
+        if done:
+            self.counters["init_batch_done"] += 1
+            if resolved:
+                hyps = hyps[:1] if resolved_for >= cfg.runner_up_probation else hyps
+            self._batch = []
+        depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
+        self.state = TrackState(obs.time, tuple(hyps), depth_cursor, 0, (),
+                                obs.time if accepted else state.last_accepted, resolved_for, 0, not done, False)
+        reason = "" if accepted else "batch fit failed: modes predicted"
+        if not reason and len(hyps) > 1 and not resolved:
+            reason = f"ambiguous: {len(hyps)} hypotheses"
+        return self._estimate(obs.time, float("nan"), accepted, 0, reason)
+
+    def _restart(self, seed_pool):
+        """Drop the track; the next FOAs (after seed_pool, the recent ones) re-initialise it."""
+        depths = list(self.depths)
+        stamps = list(self._stamps)
+        self.reset()
+        self.depths = depths
+        self._stamps.extend(stamps)
+        self._pool = list(seed_pool)
+
+    # ---- output -------------------------------------------------------------------------
+    def window_crlb(self, x) -> np.ndarray:
+        if not self.window:
+            return np.full(STATE_DIM, -1.0)
+        now = self.window[-1].time
+        info = np.zeros((STATE_DIM, STATE_DIM))
+        model = self.updater.model
+        try:
+            for o in self.window:
+                _, h, R = model.predict(x, o.time - now, o.usv_position, o.usv_velocity, o.carrier_frequency,
+                                        o.variance, o.usv_position_cov, o.usv_velocity_cov)
+                info += np.outer(h, h) / R
+        except MeasurementModelError:
+            return np.full(STATE_DIM, -1.0)
+        newest = self._newest_depth(now)
+        if newest is not None:
+            info[2, 2] += 1.0 / newest.variance
+            info[2, 5] += (newest.time - now) / newest.variance
+            info[5, 2] += (newest.time - now) / newest.variance
+            info[5, 5] += (newest.time - now) ** 2 / newest.variance
+        bound = np.empty(STATE_DIM)
+        return bound if compiled.crlb_bound(info, 1e12, bound) else np.full(STATE_DIM, -1.0)
+
+    def _lost_estimate(self, time, reason) -> Estimate:
+        good = self.last_good
+        self.counters["status_lost"] += 1
+        return Estimate(time, None if good is None else good.x, None if good is None else good.P, STATUS_LOST,
+                        reason, np.full(STATE_DIM, -1.0), len(self.window), 0, float("nan"), False, 0, 0.0,
+                        self.track_id)
+
+    def _estimate(self, time, nis, accepted, used_depth, reason) -> Estimate:
+        cfg = self.config
+        state = self.state
+        weights, dom, P = _mixture(state.hypotheses)
+        ambiguous = len(state.hypotheses) > 1 and state.resolved_for < 0
+        if not ambiguous:
+            P = dom.P
+        std = math.sqrt(max(P[0, 0], P[1, 1]))
+        if not (np.all(np.isfinite(dom.x)) and np.all(np.isfinite(P))) or std > cfg.max_position_std:
+            self.counters["output_withheld_uncertain"] += 1
+            return self._lost_estimate(time, f"estimate withheld: position std {std:.3g} m > "
+                                             f"{cfg.max_position_std:g} m")
+        good = self.last_good
+        if good is not None and good.track_id == self.track_id:
+            allowed = cfg.max_jump + cfg.search_max_speed * abs(time - good.time)
+            if np.linalg.norm(dom.x[:3] - good.x[:3]) > allowed:
+                self.counters["output_withheld_jump"] += 1
+                estimate = self._lost_estimate(time, "estimate withheld: it jumped "
+                                                     f"{np.linalg.norm(dom.x[:3] - good.x[:3]):.0f} m")
+                self._restart(self.window[-cfg.window_size:])
+                return estimate
+        crlb = self.window_crlb(dom.x)
+        if std > cfg.tracking_max_position_std:
+            status, reason = STATUS_INITIALIZING, reason or f"initialising: position std {std:.1f} m"
+        elif ambiguous:
+            status = STATUS_DEGRADED
+            reason = reason or f"ambiguous: {len(state.hypotheses)} hypotheses, dominant weight {weights[0]:.2f}"
+        elif reason or crlb[0] < 0:
+            status, reason = STATUS_DEGRADED, reason or "window not observable"
+        else:
+            status = STATUS_TRACKING
+        estimate = Estimate(time, dom.x.copy(), P.copy(), status, reason, crlb, len(self.window), used_depth, nis,
+                            accepted, len(state.hypotheses), float(weights[0]), self.track_id)
+        self.last_good = estimate
+        return estimate

@@ -1,0 +1,81 @@
+"""The estimator's data: observations in, Gaussian hypotheses inside, estimates out.
+
+Plain data (Stone Soup's `types`): no behaviour beyond shape checks. Times are seconds on the
+USV clock (the message stamps), positions and velocities in `enu`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+STATUS_INITIALIZING, STATUS_TRACKING, STATUS_DEGRADED, STATUS_LOST = range(4)
+STATUS_NAMES = ("initializing", "tracking", "degraded", "lost")
+
+
+@dataclass(frozen=True)
+class FoaObservation:
+    """One FOA with the USV's state at its reception time (from GPS)."""
+
+    time: float                    # reception time [s]
+    frequency: float               # [Hz]
+    carrier_frequency: float       # f0 [Hz]
+    variance: float                # acoustic noise variance [Hz^2]; 0: use the noise model
+    usv_position: np.ndarray       # (3,) enu [m]
+    usv_velocity: np.ndarray       # (3,) enu [m/s]
+    usv_position_cov: np.ndarray   # (3, 3) [m^2]
+    usv_velocity_cov: np.ndarray   # (3, 3) [m^2/s^2]
+    sequence: int = -1             # ping sequence (for duplicate detection)
+
+
+@dataclass(frozen=True)
+class DepthObservation:
+    time: float        # sample time [s]
+    depth: float       # [m], positive down
+    variance: float    # [m^2]
+    sequence: int = -1
+
+
+@dataclass(frozen=True)
+class GaussianHypothesis:
+    """One mode of the track: mean x (6,), covariance P (6, 6) at the track's time, and the
+    log-likelihood of every measurement it has explained (its mixture weight, unnormalised)."""
+
+    x: np.ndarray
+    P: np.ndarray
+    log_weight: float = 0.0
+    nis: tuple = ()                # recent NIS values of this mode (consistency monitor)
+
+    def __post_init__(self):
+        if np.shape(self.x) != (6,) or np.shape(self.P) != (6, 6):
+            raise ValueError(f"a hypothesis needs x (6,) and P (6, 6), got {np.shape(self.x)}, {np.shape(self.P)}")
+
+
+@dataclass
+class Estimate:
+    """What the tracker publishes for one FOA. With status LOST, x and P are the last good
+    estimate (or None when there was none): never a position that failed the output checks."""
+
+    time: float
+    x: np.ndarray
+    P: np.ndarray
+    status: int
+    reason: str
+    crlb: np.ndarray           # (6,), -1 where unobservable
+    num_foa: int
+    num_depth: int
+    nis: float                 # NaN if no update
+    accepted: bool
+    hypotheses: int = 1
+    dominant_weight: float = 1.0   # normalised weight of the published mode
+    track_id: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def position_std(self) -> float:
+        """Largest horizontal position standard deviation [m] (inf without a covariance)."""
+        if self.P is None:
+            return math.inf
+        return float(math.sqrt(max(self.P[0, 0], self.P[1, 1])))

@@ -1,0 +1,196 @@
+"""Updaters: how one FOA (or one depth report) changes a Gaussian hypothesis.
+
+The three methods are classes on one base (robot_localization's FilterBase -> Ekf/Ukf shape),
+all ending in the one Joseph-form scalar update (foa_model.compiled.joseph_update):
+- `IteratedKalmanUpdater` (ours, the default; consistent): Gauss-Newton on prior +
+  the newest FOA, each FOA used once.
+- `ExtendedKalmanUpdater`: the plain EKF, one linearisation at the prior.
+- `RollingSequentialUpdater` (the paper, section 3, as model.md reconstructs it): one scalar
+  update per FOA of the window of the last N, newest first, at every FOA. Each measurement is
+  used in N consecutive windows, so its covariance is over-confident (the NEES shows it).
+Every updater gates the newest FOA on its NIS at the prior (chi-square, 1 dof) and reports the
+NIS and the Gaussian log-likelihood it had, which the track manager weighs hypotheses by.
+The per-FOA work is one compiled call (`_iterated_foa_update`): ~30 small-matrix operations
+whose numpy overhead would otherwise be the whole cost.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.stats import chi2
+
+from foa_estimator.config import EstimatorConfig
+from foa_estimator.types import DepthObservation, FoaObservation
+from foa_model import compiled
+from foa_model.measurement_model import FoaMeasurementModel, MeasurementModelError
+
+ACCEPTED, GATED, UNDEFINED = "accepted", "gated", "undefined"
+
+
+@dataclass(frozen=True)
+class UpdateOutcome:
+    x: np.ndarray
+    P: np.ndarray
+    nis: float            # NIS of the newest FOA at the prior (NaN where undefined)
+    log_likelihood: float  # log N(innovation; 0, S) of that FOA, NIS capped at the gate
+    outcome: str          # ACCEPTED, GATED (x, P unchanged) or UNDEFINED (model undefined)
+
+    @property
+    def accepted(self) -> bool:
+        return self.outcome == ACCEPTED
+
+
+@njit(cache=True)
+def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, given_variance, cov_v, cov_p,
+                         sound_speed_var, k_e_db, beta, l0, min_variance, gate, iterations):
+    """(code, x, P, nis, S): code 0 accepted, 1 gated, 2 model undefined at the prior.
+
+    Iterate i: x_{i+1} = x_prior + K_i (z - g(x_i) - h_i (x_prior - x_i)), which is the Joseph
+    update of the prior with that innovation; an iterate that leaves the model's domain or the
+    prior's 5-sigma region is discarded and the previous one kept (the prior itself if the
+    first step is refused: a step that large is the linearisation failing, not information).
+    The covariance is the Joseph update linearised at the accepted iterate."""
+    h = np.empty(6)
+    status, g, R = compiled.foa_measurement(x_prior, 0.0, p_s, v_s, f0, c0, model_delay, given_variance, cov_v,
+                                            cov_p, sound_speed_var, k_e_db, beta, l0, min_variance, h)
+    if status != compiled.OK:
+        return 2, x_prior, P_prior, np.nan, np.nan
+    S0 = h @ P_prior @ h + R
+    nis = (z - g) ** 2 / S0
+    if nis > gate:
+        return 1, x_prior, P_prior, nis, S0
+    # x: the accepted iterate (the prior to start with); g_i, h_i, R_i: the model there.
+    x = x_prior.copy()
+    g_i, h_i, R_i = g, h.copy(), R
+    P_new = P_prior
+    for it in range(iterations):
+        innovation = z - g_i - h_i @ (x_prior - x)
+        x_cand, P_cand, S = compiled.joseph_update(x_prior, P_prior, innovation, h_i, R_i)
+        d = x_cand - x_prior
+        if not np.all(np.isfinite(x_cand)) or d @ np.linalg.solve(P_prior, d) > 25.0:
+            if it == 0:
+                P_new = P_cand      # the information is used; the oversized step is not
+            break
+        step = np.max(np.abs(x_cand - x))
+        x, P_new = x_cand, P_cand
+        if step < 1e-9 or it == iterations - 1:
+            break
+        h_c = np.empty(6)
+        status, g_c, R_c = compiled.foa_measurement(x, 0.0, p_s, v_s, f0, c0, model_delay, given_variance, cov_v,
+                                                    cov_p, sound_speed_var, k_e_db, beta, l0, min_variance, h_c)
+        if status != compiled.OK:
+            break
+        g_i, h_i, R_i = g_c, h_c, R_c
+    x_new = x
+    return 0, x_new, compiled.make_pd(P_new, min_variance), nis, S0
+
+
+class Updater:
+    """Base of the FOA updaters: `update(x, P, obs, window, now)` with x, P predicted to the
+    newest FOA's time `now`; `window`: the FOAs of the current window, oldest first, the newest
+    (obs) included."""
+
+    name = ""
+
+    def __init__(self, model: FoaMeasurementModel, config: EstimatorConfig):
+        self.model = model
+        self.config = config
+        self.gate = float(chi2.ppf(config.gate_probability, 1))
+        self.depth_gate = float(chi2.ppf(config.depth_gate_probability, 1))
+
+    def update(self, x, P, obs: FoaObservation, window, now) -> UpdateOutcome:
+        raise NotImplementedError
+
+    def _log_likelihood(self, nis, S):
+        return -0.5 * (min(nis, self.gate) + math.log(2 * math.pi * S))
+
+    def depth_update(self, x, P, depth: DepthObservation, now):
+        """One depth report z(t_d) = z + (t_d - now) vz: (x, P, accepted)."""
+        H = np.zeros(6)
+        H[2], H[5] = 1.0, depth.time - now
+        innovation = -depth.depth - float(H @ x)
+        S = float(H @ P @ H + depth.variance)
+        if innovation ** 2 / S > self.depth_gate:
+            return x, P, False
+        x, P, _ = compiled.joseph_update(x, P, innovation, H, depth.variance)
+        return x, compiled.make_pd(P, self.config.min_variance), True
+
+    @property
+    def reuses_newest_depth(self) -> bool:
+        """Whether the window's newest depth is applied again at every FOA (the paper's form)."""
+        return False
+
+
+class IteratedKalmanUpdater(Updater):
+    name = "iterated_ekf"
+
+    def __init__(self, model, config, iterations=None):
+        super().__init__(model, config)
+        self.iterations = max(1, config.iterations if iterations is None else iterations)
+
+    def update(self, x, P, obs, window, now):
+        m = self.model
+        code, x_new, P_new, nis, S = _iterated_foa_update(
+            x, P, obs.frequency, obs.usv_position, obs.usv_velocity, obs.carrier_frequency, m.sound_speed,
+            m.model_delay, obs.variance, obs.usv_velocity_cov, obs.usv_position_cov, m.sound_speed_std ** 2,
+            m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance, self.gate, self.iterations)
+        if code == 2:
+            return UpdateOutcome(x, P, math.nan, 0.0, UNDEFINED)
+        return UpdateOutcome(x_new, P_new, nis, self._log_likelihood(nis, S), ACCEPTED if code == 0 else GATED)
+
+
+class ExtendedKalmanUpdater(IteratedKalmanUpdater):
+    """The plain EKF: the iterated update with a single linearisation at the prior."""
+
+    name = "ekf"
+
+    def __init__(self, model, config):
+        super().__init__(model, config, iterations=1)
+
+
+class RollingSequentialUpdater(Updater):
+    name = "rolling_sequential_ekf"
+
+    def update(self, x, P, obs, window, now):
+        m = self.model
+        try:
+            g, h, R = m.predict(x, obs.time - now, obs.usv_position, obs.usv_velocity, obs.carrier_frequency,
+                                obs.variance, obs.usv_position_cov, obs.usv_velocity_cov)
+        except MeasurementModelError:
+            return UpdateOutcome(x, P, math.nan, 0.0, UNDEFINED)
+        S = float(h @ P @ h + R)
+        nis = (obs.frequency - g) ** 2 / S
+        loglik = self._log_likelihood(nis, S)
+        if nis > self.gate:
+            return UpdateOutcome(x, P, nis, loglik, GATED)
+        step = (window[-1].time - window[0].time) / max(len(window) - 1, 1)
+        accel = self.config.accel_noise_variance
+        for o in reversed(window):
+            try:
+                g, h, R = m.predict(x, o.time - now, o.usv_position, o.usv_velocity, o.carrier_frequency, o.variance,
+                                    o.usv_position_cov, o.usv_velocity_cov)
+            except MeasurementModelError:
+                continue
+            # A window fitted with one constant velocity must allow for the AUV's velocity
+            # wandering between t_k and now (eq. 6 discretely: var(dv) = |dt| T0 sigma^2).
+            ratio = o.carrier_frequency / m.sound_speed
+            R += ratio ** 2 * abs(o.time - now) * step * accel
+            x, P, _ = compiled.joseph_update(x, P, o.frequency - g, h, R)
+        return UpdateOutcome(x, compiled.make_pd(P, m.min_variance), nis, loglik, ACCEPTED)
+
+    @property
+    def reuses_newest_depth(self) -> bool:
+        return True
+
+
+UPDATERS = {cls.name: cls for cls in (IteratedKalmanUpdater, ExtendedKalmanUpdater, RollingSequentialUpdater)}
+
+
+def make_updater(config: EstimatorConfig) -> Updater:
+    model = FoaMeasurementModel(config.sound_speed, config.sound_speed_std, config.k_e_db, config.reference_distance,
+                                config.path_loss_exponent, config.min_variance, config.model_delay)
+    return UPDATERS[config.method](model, config)
