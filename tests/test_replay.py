@@ -159,7 +159,8 @@ def test_sqlite3_bag_replays(tmp_path):
 def test_cli_replay_prints_summary(bag, tmp_path):
     path, _, _ = bag
     env = {**os.environ, "ROS_DOMAIN_ID": str(TEST_DOMAIN_ID)}
-    proc = subprocess.run(["foa", "replay", str(path), "--out", str(tmp_path / "cli"), "--no-progress", *PARAMS],
+    proc = subprocess.run(["foa", "replay", str(path), "--out", str(tmp_path / "cli"), "--no-progress",
+                           "-p", "estimator.accel_noise_variance:=1e-6"],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "ignored topics (not estimator inputs): /extra/chatter" in proc.stdout

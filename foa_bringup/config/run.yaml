@@ -1,9 +1,10 @@
 # Defaults of `foa run` and of every run of `foa sweep`.
-# `run` holds the run-level settings; foa_bringup/graph.py maps them onto the nodes'
+# `run` holds the run-level settings; foa_bringup/runconfig.py maps them onto the nodes'
 # parameters (step_period -> every node's T0, window_size -> estimator and planner N, seed ->
 # both simulators and the planner). `nodes` holds per-node overrides of the nodes' own
 # parameters (their documented defaults live in each package's config/). On the command line:
 #   foa run -p run.seed=3 -p auv_sim.start_depth=150 -p planner.particles=40
+# (`NODE.PARAM:=VALUE` means the same; every name and value is checked against the node's table)
 run:
   case: case1          # AUV case (auv_sim/config/cases.yaml): case1 .. case5
   mode: optimized      # USV trajectory: optimized, straight, linear_follow, sin_follow_1/2/3

@@ -2,6 +2,9 @@
 rosbag2 bag (MCAP or sqlite3) as raw CDR, writing MCAP bags deterministically (the mcap
 library writes the file, chunked with CRCs), and repairing the bag of a killed recorder.
 
+Damaged MCAP files (a killed recorder's torn end, a chunk with a bad CRC anywhere in the file)
+are read by `scan_mcap`, which keeps every intact chunk and says what it skipped.
+
 rclpy's serializer leaves CDR padding bytes uninitialised, so equal messages can serialise to
 different bytes; output bags are written through rosbags' serializer (padding zeroed), so the
 same messages always give the same payloads.
@@ -10,7 +13,9 @@ same messages always give the same payloads.
 from __future__ import annotations
 
 import pathlib
-from dataclasses import dataclass
+import struct
+import zlib
+from dataclasses import dataclass, field
 from typing import Iterator
 
 from rosbags.highlevel import AnyReader
@@ -54,35 +59,32 @@ def _mcap_files(path: pathlib.Path):
     return sorted(path.glob("*.mcap")) if path.is_dir() else []
 
 
-def _scan_mcap(path: pathlib.Path, topics=None) -> Iterator[BagMessage]:
-    """Read an MCAP file front to back without its index or summary (what a recorder that
-    was killed leaves), as far as its records are complete."""
-    from mcap.reader import NonSeekingReader
-
-    for file in _mcap_files(path):
-        with open(file, "rb") as fh:
-            reader = NonSeekingReader(fh, validate_crcs=True)
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
-                yield BagMessage(channel.topic, schema.name if schema else "", message.log_time, bytes(message.data))
-
-
 def read_messages(path, topics=None) -> Iterator[BagMessage]:
     """Every message of the bag at `path` (in log-time order), as raw CDR.
 
-    A truncated or damaged bag yields what can be read, then raises BagReadError saying where
-    it stopped. An MCAP bag whose index or summary is missing (a killed recorder) is read by a
-    front-to-back scan instead.
+    An MCAP bag that rosbags cannot read (a killed recorder's bag without index or summary, a
+    damaged chunk) is read by a scan instead (`scan_mcap`): every intact chunk is kept; if
+    anything was skipped, BagReadError is raised after the last message, saying what.
     """
     path = pathlib.Path(path)
     if not path.exists():
         raise BagReadError(f"no bag at {path}")
-    try:
-        with AnyReader([path], default_typestore=typestore()):
-            pass
-    except Exception as exc:
-        if not _mcap_files(path):
-            raise BagReadError(f"bag {path} could not be opened: {exc}") from exc
-        yield from _scan_damaged(path, topics, exc)
+    if _mcap_files(path):
+        try:
+            with AnyReader([path], default_typestore=typestore()) as reader:
+                connections = [c for c in reader.connections if topics is None or c.topic in topics]
+                messages = [BagMessage(c.topic, c.msgtype, t, bytes(raw))
+                            for c, t, raw in reader.messages(connections=connections)]
+        except Exception as exc:   # rosbags raises several types for damaged files
+            why = f"{type(exc).__name__}: {exc}"
+        else:
+            yield from messages
+            return
+        messages, _, report = scan_bag(path, topics)
+        yield from messages
+        if report:
+            raise BagReadError(f"bag {path} is damaged ({why}); a scan read {len(messages)} messages: "
+                               + "; ".join(report))
         return
     count = 0
     try:
@@ -91,21 +93,8 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
             for connection, timestamp, raw in reader.messages(connections=connections):
                 count += 1
                 yield BagMessage(connection.topic, connection.msgtype, timestamp, bytes(raw))
-    except BagReadError:
-        raise
-    except Exception as exc:  # rosbags raises several types for damaged files
-        raise BagReadError(f"bag {path} could not be read past message {count}: {exc}") from exc
-
-
-def _scan_damaged(path, topics, why) -> Iterator[BagMessage]:
-    count = 0
-    try:
-        for msg in _scan_mcap(path, topics):
-            count += 1
-            yield msg
     except Exception as exc:
-        raise BagReadError(f"bag {path} is damaged ({why}); read {count} messages before: {exc}") from exc
-    raise BagReadError(f"bag {path} is damaged ({why}); read all {count} complete messages by a scan")
+        raise BagReadError(f"bag {path} could not be read past message {count}: {exc}") from exc
 
 
 def bag_topics(path) -> dict:
@@ -118,14 +107,216 @@ def bag_topics(path) -> dict:
         if not _mcap_files(path):
             raise
         topics = {}
-        try:
-            for msg in _scan_mcap(path):
-                topics.setdefault(msg.topic, msg.msgtype)
-        except Exception:
-            pass
+        for file in _mcap_files(path):
+            scan = scan_mcap(file, with_messages=False)
+            for topic, sid in scan.channels.values():
+                topics.setdefault(topic, scan.schemas.get(sid, ("",))[0])
         if not topics:
             raise
         return topics
+
+
+# ---- a resilient MCAP scan: every intact chunk, damaged ones skipped and counted ------------
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_METADATA = 0x03, 0x04, 0x05, 0x06, 0x0C
+_KNOWN_OPS = set(range(0x01, 0x10))
+
+
+class NotMcapError(BagReadError):
+    """The file does not start with the MCAP magic: not an MCAP file at all."""
+
+
+class _Damaged(Exception):
+    pass
+
+
+def _string(buf, off):
+    (n,) = struct.unpack_from("<I", buf, off)
+    if off + 4 + n > len(buf):
+        raise _Damaged("a string runs past its record")
+    return bytes(buf[off + 4:off + 4 + n]).decode("utf-8"), off + 4 + n
+
+
+def _string_map(buf, off):
+    (n,) = struct.unpack_from("<I", buf, off)
+    end = off + 4 + n
+    if end > len(buf):
+        raise _Damaged("a map runs past its record")
+    off += 4
+    out = {}
+    while off < end:
+        key, off = _string(buf, off)
+        out[key], off = _string(buf, off)
+    return out
+
+
+@dataclass
+class McapScan:
+    """What a scan of one MCAP file found. messages: (channel id, log time, data) in file
+    order; damaged: a description of each skipped chunk or region; torn: the file ends inside
+    a record (a writer killed mid-write)."""
+    schemas: dict = field(default_factory=dict)       # id -> (name, encoding, data)
+    channels: dict = field(default_factory=dict)      # id -> (topic, schema id)
+    messages: list = field(default_factory=list)
+    metadata: dict = field(default_factory=dict)      # name -> {key: value}
+    damaged: list = field(default_factory=list)
+    torn: bool = False
+    chunks_ok: int = 0
+
+    def orphans(self) -> int:
+        """Messages whose channel definition was lost (it was in a damaged chunk)."""
+        return sum(1 for m in self.messages if m[0] not in self.channels)
+
+
+def _parse_records(buf, scan: McapScan, with_messages: bool) -> None:
+    """Schema, Channel, Message and Metadata records of buf (a chunk's payload) into scan."""
+    off, end = 0, len(buf)
+    while off < end:
+        if off + 9 > end:
+            raise _Damaged("a record header is cut short")
+        op = buf[off]
+        (length,) = struct.unpack_from("<Q", buf, off + 1)
+        if op not in _KNOWN_OPS or off + 9 + length > end:
+            raise _Damaged(f"bad record (opcode 0x{op:02x})")
+        _parse_record(op, memoryview(buf)[off + 9:off + 9 + length], scan, with_messages)
+        off += 9 + length
+
+
+def _parse_record(op, rec, scan: McapScan, with_messages: bool) -> None:
+    if op == _OP_SCHEMA:
+        (sid,) = struct.unpack_from("<H", rec, 0)
+        name, o = _string(rec, 2)
+        encoding, o = _string(rec, o)
+        (n,) = struct.unpack_from("<I", rec, o)
+        scan.schemas[sid] = (name, encoding, bytes(rec[o + 4:o + 4 + n]))
+    elif op == _OP_CHANNEL:
+        cid, sid = struct.unpack_from("<HH", rec, 0)
+        topic, _ = _string(rec, 4)
+        scan.channels[cid] = (topic, sid)
+    elif op == _OP_MESSAGE and with_messages:
+        cid, _, log_time, _ = struct.unpack_from("<HIQQ", rec, 0)
+        scan.messages.append((cid, log_time, bytes(rec[22:])))
+    elif op == _OP_METADATA:
+        name, o = _string(rec, 0)
+        scan.metadata[name] = _string_map(rec, o)
+
+
+def _read_chunk(data, off, length, with_messages) -> McapScan:
+    """The records of the chunk record at `off`, checked (CRC where written, sizes, parse)."""
+    rec = memoryview(data)[off + 9:off + 9 + length]
+    _, _, usize, crc = struct.unpack_from("<QQQI", rec, 0)
+    compression, o = _string(rec, 28)
+    (n,) = struct.unpack_from("<Q", rec, o)
+    if o + 8 + n > len(rec):
+        raise _Damaged("the chunk's payload runs past the chunk")
+    payload = bytes(rec[o + 8:o + 8 + n])
+    if compression == "lz4":
+        import lz4.frame
+
+        payload = lz4.frame.decompress(payload)
+    elif compression == "zstd":
+        import zstandard
+
+        payload = zstandard.ZstdDecompressor().decompress(payload, max_output_size=usize)
+    elif compression:
+        raise _Damaged(f"unknown chunk compression {compression!r}")
+    if len(payload) != usize:
+        raise _Damaged("chunk size mismatch")
+    if crc and zlib.crc32(payload) != crc:
+        raise _Damaged("chunk CRC mismatch")
+    part = McapScan()
+    _parse_records(payload, part, with_messages)
+    return part
+
+
+_ERRORS = (_Damaged, struct.error, UnicodeDecodeError, RuntimeError, ValueError, MemoryError)
+
+
+def scan_mcap(path, with_messages: bool = True) -> McapScan:
+    """Scan an MCAP file front to back without its index or summary: every record of every
+    intact chunk (CRC checked where one was written); a damaged chunk is skipped by its length,
+    or, if the length itself is damaged, by searching for the next intact chunk; the schemas
+    and channels of the summary section are read too. NotMcapError if the file is not MCAP."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    if not data.startswith(MCAP_MAGIC):
+        raise NotMcapError(f"{path} is not an MCAP file (it does not start with the MCAP magic)")
+    scan = McapScan()
+    size = len(data)
+
+    def take(part: McapScan):
+        scan.schemas.update(part.schemas)
+        scan.channels.update(part.channels)
+        scan.messages += part.messages
+        scan.metadata.update(part.metadata)
+
+    def next_intact_chunk(start):
+        pos = start
+        while True:
+            pos = data.find(bytes([_OP_CHUNK]), pos + 1)
+            if pos < 0 or pos + 9 > size:
+                return None, None
+            (length,) = struct.unpack_from("<Q", data, pos + 1)
+            if length < 40 or pos + 9 + length > size:
+                continue
+            try:
+                return pos, _read_chunk(data, pos, length, with_messages)
+            except _ERRORS:
+                continue
+
+    off = len(MCAP_MAGIC)
+    while off < size:
+        if data[off:] == MCAP_MAGIC:            # the closing magic after the footer
+            break
+        op = data[off]
+        length = struct.unpack_from("<Q", data, off + 1)[0] if off + 9 <= size else None
+        if op in _KNOWN_OPS and (length is None or off + 9 + length > size) and \
+                next_intact_chunk(off)[0] is None:
+            scan.torn = True                     # the last record was being written when killed
+            break
+        if op not in _KNOWN_OPS or length is None or off + 9 + length > size:
+            nxt, part = next_intact_chunk(off)
+            if nxt is None:
+                scan.damaged.append(f"unreadable data from offset {off} to the end of the file")
+                break
+            scan.damaged.append(f"unreadable data at offsets {off}..{nxt}")
+            take(part)
+            scan.chunks_ok += 1
+            off = nxt + 9 + struct.unpack_from("<Q", data, nxt + 1)[0]
+            continue
+        try:
+            if op == _OP_CHUNK:
+                take(_read_chunk(data, off, length, with_messages))
+                scan.chunks_ok += 1
+            else:
+                _parse_record(op, memoryview(data)[off + 9:off + 9 + length], scan, with_messages)
+        except _ERRORS as exc:
+            scan.damaged.append(f"{'chunk' if op == _OP_CHUNK else 'record'} at offset {off} skipped ({exc})")
+        off += 9 + length
+    return scan
+
+
+def scan_bag(path, topics=None):
+    """(BagMessages in log-time order, the MCAP 'foa_run' metadata, a damage report: one line
+    per problem) of every MCAP file of a bag folder, or of one .mcap file, by scan_mcap."""
+    path = pathlib.Path(path)
+    out, custom, report = [], {}, []
+    for file in _mcap_files(path):
+        scan = scan_mcap(file)
+        custom.update(scan.metadata.get("foa_run", {}))
+        for cid, log_time, raw in scan.messages:
+            channel = scan.channels.get(cid)
+            if channel is None or (topics is not None and channel[0] not in topics):
+                continue
+            schema = scan.schemas.get(channel[1])
+            out.append(BagMessage(channel[0], schema[0] if schema else "", log_time, raw))
+        report += [f"{file.name}: {d}" for d in scan.damaged]
+        if scan.torn:
+            report.append(f"{file.name}: ends inside a record (a writer killed mid-write): that record is lost")
+        if scan.orphans():
+            report.append(f"{file.name}: {scan.orphans()} messages dropped: their channel was defined in a damaged chunk")
+    out.sort(key=lambda m: m.log_time_ns)
+    return out, custom, report
 
 
 class _FlushingFile:
@@ -155,7 +346,7 @@ class BagWriter:
     library: chunked, chunk CRCs on, per-topic sequence numbers, messages serialised by rosbags
     (padding zeroed, so the same messages give the same bytes), the schemas as rosbag2 writes
     them (ros2msg with dependencies), and `custom_data` (e.g. the run's config and seed) both
-    as an MCAP metadata record and in metadata.yaml. Each chunk is flushed as it is written and
+    as an MCAP metadata record (the first record after the header) and in metadata.yaml. Each chunk is flushed as it is written and
     chunks are small, so a writer killed mid-run leaves every completed chunk on disk
     (`repair_bag` rewrites such a bag into a complete one).
     """
@@ -173,6 +364,9 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.NONE,
                               enable_crcs=True)
         self._writer.start(profile="ros2", library="foa_bringup")
+        if custom_data:
+            # First in the file, before any chunk: a recorder killed at any point leaves it.
+            self._writer.add_metadata("foa_run", {k: str(v) for k, v in custom_data.items()})
         self._channels: dict = {}
         self._schemas: dict = {}
         self.topics: dict = {}
@@ -206,8 +400,6 @@ class BagWriter:
         if self.closed:
             return
         self.closed = True
-        if self.custom_data:
-            self._writer.add_metadata("foa_run", {k: str(v) for k, v in self.custom_data.items()})
         self._writer.finish()
         self._stream.close()
         write_metadata_yaml(self.path, [self.file_name], self.topics, self.counts, self._first_ns or 0,
@@ -248,39 +440,92 @@ def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, 
 
 
 def bag_custom_data(path) -> dict:
-    """The custom_data of a bag's metadata.yaml ({} when absent)."""
+    """The custom data (run config, seed) of a bag: a bag folder's metadata.yaml, else the
+    'foa_run' metadata record of its MCAP file (written first in the file, so a killed
+    recorder's bag has it too); for a .mcap file, the metadata.yaml beside it if that lists
+    the file, else its record. {} when there is none."""
     import yaml
 
-    meta = pathlib.Path(path) / "metadata.yaml"
-    if not meta.exists():
-        return {}
-    info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
-    return dict(info.get("custom_data") or {})
+    path = pathlib.Path(path)
+    folder = path if path.is_dir() else path.parent
+    meta = folder / "metadata.yaml"
+    if meta.exists():
+        try:
+            info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
+        except Exception:
+            info = {}
+        if path.is_dir() or path.name in (info.get("relative_file_paths") or []):
+            if info.get("custom_data"):
+                return dict(info["custom_data"])
+    for file in _mcap_files(path):
+        record = _mcap_metadata(file).get("foa_run")
+        if record:
+            return dict(record)
+    return {}
+
+
+def _mcap_metadata(file) -> dict:
+    """{name: {key: value}} of an MCAP file's metadata records (by its summary, else a scan)."""
+    try:
+        from mcap.reader import make_reader
+
+        with open(file, "rb") as fh:
+            return {m.name: dict(m.metadata) for m in make_reader(fh).iter_metadata()}
+    except Exception:
+        try:
+            return scan_mcap(file, with_messages=False).metadata
+        except Exception:
+            return {}
 
 
 @dataclass
 class RepairResult:
     messages: int
     topics: dict
-    error: str
+    error: str                   # '' or what was lost, one line per problem joined with '; '
+    damaged: list = field(default_factory=list)
+    chunks_kept: int = 0
 
 
 def repair_bag(source, out) -> RepairResult:
-    """Rewrite a damaged MCAP bag (a killed recorder: no summary, maybe a torn last chunk) into
-    a complete bag folder `out`: every message of every complete chunk, in order, with the
-    schemas and the run's custom data (from the source's metadata.yaml if there is one)."""
+    """Rewrite a damaged MCAP bag (a killed recorder: no summary, maybe a torn last chunk; a
+    chunk damaged anywhere) into a complete bag folder `out`: every message of every intact
+    chunk, in log-time order, with the run's custom data (metadata.yaml, else the MCAP
+    metadata record). NotMcapError if the source is not MCAP."""
     source = pathlib.Path(source)
-    if not _mcap_files(source):
+    files = [source] if source.is_file() else _mcap_files(source)
+    if not files:
         raise BagReadError(f"no MCAP file at {source}")
-    writer = BagWriter(out, custom_data=bag_custom_data(source) if source.is_dir() else {})
-    error = ""
-    count = 0
+    scans = [scan_mcap(file) for file in files]          # NotMcapError before anything is written
+    messages, custom, report = scan_bag(source) if source.is_dir() or source.suffix == ".mcap" else \
+        _scan_one(source, scans[0])
+    custom = {**custom, **bag_custom_data(source)}
+    writer = BagWriter(out, custom_data=custom)
+    unknown = {}
     try:
-        for msg in _scan_mcap(source):
-            writer.write(msg.topic, msg.msgtype, msg.log_time_ns, writer.store.deserialize_cdr(msg.raw, msg.msgtype))
-            count += 1
-    except Exception as exc:   # the torn end of the file: everything before it is kept
-        error = f"stopped after {count} messages: {type(exc).__name__}: {exc}"
+        for msg in messages:
+            try:
+                obj = writer.store.deserialize_cdr(msg.raw, msg.msgtype)
+            except Exception:
+                unknown[msg.msgtype] = unknown.get(msg.msgtype, 0) + 1
+                continue
+            writer.write(msg.topic, msg.msgtype, msg.log_time_ns, obj)
     finally:
         writer.close()
-    return RepairResult(count, dict(writer.counts), error)
+    report += [f"{n} messages of type {t or '(no schema)'} could not be decoded and were dropped"
+               for t, n in unknown.items()]
+    return RepairResult(sum(writer.counts.values()), dict(writer.counts), "; ".join(report),
+                        [d for scan in scans for d in scan.damaged], sum(scan.chunks_ok for scan in scans))
+
+
+def _scan_one(file, scan):
+    """scan_bag's answer for one MCAP file of any name."""
+    out = []
+    for cid, log_time, raw in scan.messages:
+        channel = scan.channels.get(cid)
+        if channel is not None:
+            schema = scan.schemas.get(channel[1])
+            out.append(BagMessage(channel[0], schema[0] if schema else "", log_time, raw))
+    out.sort(key=lambda m: m.log_time_ns)
+    report = list(scan.damaged) + (["ends inside a record (a writer killed mid-write)"] if scan.torn else [])
+    return out, scan.metadata.get("foa_run", {}), report

@@ -16,22 +16,64 @@ import os
 import sys
 
 
-def _ros_args(args) -> list:
-    out = []
-    for f in args.params_file or []:
-        out += ["--params-file", f]
-    for p in args.param or []:
-        out += ["-p", p]
-    for r in args.remap or []:
-        out += ["-r", r]
-    return out
+class BadInput(Exception):
+    """Input the command refuses: exit 2, one line naming the input and the reason."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error on one line (exit 2) instead of usage text + error."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+# ---- output folders: created once the input is checked, removed again if refused -------------
+def _make_out(path, what="--out") -> bool:
+    """Create folder `path` (and parents); True if this call created it. BadInput if it cannot
+    be created or written (read-only file system, a file in the way, no permission)."""
+    import pathlib
+
+    path = pathlib.Path(path)
+    existed = path.is_dir()
+    if path.exists() and not existed:
+        raise BadInput(f"{what} {path}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".foa_write_check"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        if not existed:
+            _remove_if_empty(path)
+        raise BadInput(f"{what} {path}: cannot write there ({exc.strerror or exc})") from None
+    return not existed
+
+
+def _remove_if_empty(path) -> None:
+    try:
+        os.rmdir(path)
+    except OSError:
+        pass
+
+
+def _remove_created(path, created: bool) -> None:
+    """Remove a folder this command created, with whatever it holds (a refused command)."""
+    import shutil
+
+    if created:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+# ---- ROS options: one -p grammar (NODE.PARAM=VALUE, := the same), checked ------------------
+REPLAY_WIRING = ("lockstep", "lockstep_upstream", "step_period")
 
 
 def _add_ros_options(parser):
     parser.add_argument("--params-file", action="append", metavar="FILE",
-                        help="estimator parameters file (ROS 2 params YAML); repeatable")
-    parser.add_argument("-p", "--param", action="append", metavar="NAME:=VALUE",
-                        help="one estimator parameter, as with --ros-args -p; repeatable")
+                        help="estimator parameters file (ROS 2 params YAML: estimator: or /**: ros__parameters:); "
+                             "repeatable")
+    parser.add_argument("-p", "--param", action="append", metavar="estimator.NAME=VALUE",
+                        help="one estimator parameter (estimator.NAME:=VALUE means the same); repeatable")
     parser.add_argument("-r", "--remap", action="append", metavar="FROM:=TO",
                         help="topic remapping, as with --ros-args -r; repeatable")
 
@@ -52,56 +94,164 @@ def _domain_lease(args, command):
     return lease
 
 
-def _bag_estimator_args(bag) -> list:
-    """-p arguments for the estimator parameters of the `foa run` that recorded `bag` (from
-    its custom data), so that a replay reproduces the run's estimates; [] for other bags."""
+def _params_file_values(path) -> dict:
+    """The estimator's parameters in a ROS 2 params file ('/**' first, then 'estimator')."""
+    import yaml
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except OSError as exc:
+        raise BadInput(f"--params-file {path}: cannot read it ({exc.strerror or exc})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise BadInput(f"--params-file {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise BadInput(f"--params-file {path}: expected 'estimator: ros__parameters: {{NAME: VALUE}}'")
+    values, found = {}, False
+    for key in ("/**", "**", "estimator", "/estimator"):
+        section = data.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+            raise BadInput(f"--params-file {path}: section {key!r} has no 'ros__parameters' mapping")
+        values.update(section["ros__parameters"])
+        found = True
+    if not found:
+        raise BadInput(f"--params-file {path}: no section for the estimator (has: {sorted(map(str, data))}; "
+                       "expected 'estimator:' or '/**:')")
+    return values
+
+
+def _bag_estimator_params(bag) -> dict:
+    """The estimator parameters of the `foa run` that recorded `bag` (from its run config in
+    the MCAP metadata record or metadata.yaml), so that a replay reproduces the run's
+    estimates; {} for other bags."""
     import yaml
 
     from foa_bringup import runconfig
     from foa_bringup.bags import bag_custom_data
-    from foa_bringup.graph import ros_args as node_ros_args
 
-    text = bag_custom_data(bag).get("foa_run_config") if os.path.isdir(bag) else None
+    try:
+        text = bag_custom_data(bag).get("foa_run_config")
+    except Exception:          # an unreadable bag: replay says why when it opens it
+        return {}
     if not text:
-        return []
+        return {}
     params = runconfig.node_parameters(yaml.safe_load(text))["estimator"]
-    for wiring in ("lockstep", "lockstep_upstream", "step_period"):
+    for wiring in REPLAY_WIRING:
         params.pop(wiring, None)
-    return node_ros_args(params)[1:]
+    return params
+
+
+def _replay_parameters(args):
+    """({name: value} for the estimator, the part from the bag): the bag's run config, then
+    --params-file, then -p; every name and value checked against the estimator's table."""
+    from foa_bringup import runconfig
+    from foa_common.params import ParameterError, check_values
+
+    values = {}
+    from_bag = {} if args.no_bag_params else _bag_estimator_params(args.bag)
+    values.update(from_bag)
+    user = {}
+    for path in args.params_file or []:
+        user.update(_params_file_values(path))
+    for item in args.param or []:
+        key = item.split("=", 1)[0].rstrip(":")
+        if "=" in item and "." not in key:
+            raise BadInput(f"-p {item!r}: expected estimator.NAME=VALUE (e.g. estimator.{key}=...)")
+        try:
+            section, name, text = runconfig.split_item(item)
+        except runconfig.ConfigError as exc:
+            raise BadInput(f"{exc}".replace("SECTION.NAME=VALUE (e.g. run.seed=3, auv_sim.start_depth=150)",
+                                            "estimator.NAME=VALUE (e.g. estimator.window_size=10)")) from None
+        if section != "estimator":
+            raise BadInput(f"-p {item!r}: foa replay runs the estimator only: estimator.NAME=VALUE")
+        user[name] = runconfig.parse_value(text)
+    wiring = sorted(set(user) & set(REPLAY_WIRING))
+    if wiring:
+        raise BadInput(f"estimator parameters {wiring} are set by foa replay (the lockstep wiring)")
+    values.update(user)
+    try:
+        return check_values(runconfig.param_table("estimator"), values, "estimator."), from_bag
+    except ParameterError as exc:
+        raise BadInput(str(exc)) from None
+
+
+def _remap_args(args) -> list:
+    """--ros-args -r FROM:=TO pairs, each checked by rcl's own argument parser."""
+    import rclpy
+    from rclpy.context import Context
+
+    out = []
+    for item in args.remap or []:
+        src, sep, dst = item.partition(":=")
+        if not sep or not src or not dst:
+            raise BadInput(f"-r {item!r}: expected FROM:=TO (e.g. -r /usv/acoustic/foa:=/my/foa)")
+        context = Context()
+        saved = os.dup(2)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)           # rcl logs its own parse error there: the reason comes below
+        try:
+            rclpy.init(args=["foa", "--ros-args", "-r", item], context=context)
+        except Exception:
+            raise BadInput(f"-r {item!r}: not a valid remapping rule (rcl cannot parse it: FROM and TO must "
+                           "be valid topic names)") from None
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            os.close(devnull)
+            rclpy.try_shutdown(context=context)
+            context.destroy()
+        out += ["-r", item]
+    return out
+
+
+def _verdict(estimates: int, first_time: float, status_counts: dict) -> str:
+    first = f", first at {first_time:.1f} s" if estimates else ""
+    counts = ", ".join(f"{k}={v}" for k, v in status_counts.items() if v)
+    return (f"verdict: {estimates} estimates{first}" + (f" ({counts})" if counts else "")
+            + ("" if estimates else ": NO ESTIMATE (exit 3)"))
 
 
 def cmd_replay(args) -> int:
-    from foa_bringup.replay import ReplayError, play_at_rate, replay
+    import pathlib
+
+    from foa_bringup.replay import ReplayInputError, ReplayError, ReplayStranger, play_at_rate, replay
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    ros_args = _ros_args(args)
-    if not args.no_bag_params:
-        from_bag = _bag_estimator_args(args.bag)
-        if from_bag:
-            print("estimator parameters from the bag's run config: "
-                  + " ".join(from_bag[i + 1] for i in range(0, len(from_bag), 2)))
-            ros_args = from_bag + ros_args     # the user's -p come after, so they win
-    from foa_bringup.replay import ReplayStranger
-    from foa_common.isolation import IsolationError
-
+    if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
+        raise BadInput(f"--rate {args.rate}: must be a positive finite number")
+    if not pathlib.Path(args.bag).exists():
+        raise BadInput(f"bag {args.bag}: no such file or folder")
+    parameters, from_bag = _replay_parameters(args)
+    remaps = _remap_args(args)
+    if from_bag:
+        print("estimator parameters from the bag's run config: " + " ".join(f"{k}={v}" for k, v in from_bag.items()))
+    if args.rate is not None:
+        # For an estimator running elsewhere: the domain it is on (--domain-id or ROS_DOMAIN_ID).
+        played = play_at_rate(args.bag, args.rate, remaps, domain_id=args.domain_id)
+        print(f"played {played} messages at {args.rate}x real time")
+        return 0
+    if not args.out:
+        raise BadInput("--out DIR is required (unless --rate is given)")
+    out = pathlib.Path(args.out)
+    if (out / "estimates").exists():
+        raise BadInput(f"--out {out}: {out / 'estimates'} exists already: choose another folder")
+    created = _make_out(out)
     lease = None
     try:
-        if args.rate is not None:
-            # For an estimator running elsewhere: the domain it is on (--domain-id or ROS_DOMAIN_ID).
-            played = play_at_rate(args.bag, args.rate, ros_args, domain_id=args.domain_id)
-            print(f"played {played} messages at {args.rate}x real time")
-            return 0
-        if not args.out:
-            print("foa replay: --out DIR is required (unless --rate is given)", file=sys.stderr)
-            return 2
         lease = _domain_lease(args, "replay")
-        result = replay(args.bag, args.out, ros_args, progress=not args.no_progress, domain_id=lease.domain_id)
-    except (ReplayStranger, IsolationError) as exc:
-        print(f"foa replay: {exc}", file=sys.stderr)
-        return 2
+        result = replay(args.bag, out, remaps, progress=not args.no_progress, domain_id=lease.domain_id,
+                        parameters=parameters)
+    except (ReplayStranger, ReplayInputError) as exc:
+        _remove_created(out, created)
+        raise BadInput(str(exc)) from None
     except ReplayError as exc:
         print(f"foa replay: {exc}", file=sys.stderr)
         return 1
+    except BaseException:
+        _remove_created(out, created)
+        raise
     finally:
         if lease is not None:
             lease.release()
@@ -112,11 +262,12 @@ def cmd_replay(args) -> int:
     rtf = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
     print(f"replayed {result.steps} steps ({sum(result.messages_played.values())} messages, "
           f"{result.sim_time:.1f} s of bag time) in {result.wall_time:.2f} s: {rtf:.0f}x real time")
-    print(f"{result.estimates} estimates -> {args.out}/estimates (MCAP) and {args.out}/estimates.csv")
+    print(f"{result.estimates} estimates -> {out}/estimates (MCAP) and {out}/estimates.csv")
     rejected = {k: v for k, v in result.counters.items() if v and k not in ("initialised",)}
     if rejected:
         print("estimator counters: " + ", ".join(f"{k}={v}" for k, v in sorted(rejected.items())))
-    return 0 if not result.read_error else 3
+    print(_verdict(result.estimates, result.first_estimate_time, result.status_counts))
+    return 0 if result.estimates else 3
 
 
 def _run_config(args):
@@ -129,6 +280,8 @@ def _run_config(args):
         if value is not None:
             overrides.append(f"run.{key}={value}")
     if getattr(args, "steps", None) is not None:
+        if args.steps < 1:
+            raise BadInput(f"--steps {args.steps}: must be >= 1")
         step_period = runconfig.apply_overrides(cfg, overrides)["run"]["step_period"]
         overrides.append(f"run.duration={args.steps * step_period}")
     return runconfig.apply_overrides(cfg, overrides)
@@ -138,49 +291,46 @@ def cmd_run(args) -> int:
     import datetime
     import pathlib
 
-    from foa_bringup import runconfig
-    from foa_bringup.graph import RunError
+    from foa_bringup.graph import RunError, StrangerError
     from foa_bringup.runner import execute, summary_table
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    try:
-        cfg = _run_config(args)
-    except runconfig.ConfigError as exc:
-        print(f"foa run: {exc}", file=sys.stderr)
-        return 2
-    out = args.out or pathlib.Path("runs") / (
+    if args.chunk_size < 1024:
+        raise BadInput(f"--chunk-size {args.chunk_size}: must be >= 1024 bytes")
+    cfg = _run_config(args)
+    out = pathlib.Path(args.out or pathlib.Path("runs") / (
         f"{cfg['run']['case']}_{cfg['run']['mode']}_seed{cfg['run']['seed']}_"
-        f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}")
-    from foa_bringup.graph import StrangerError
-    from foa_common.isolation import IsolationError
-
+        f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}"))
+    if (out / "bag").exists():
+        raise BadInput(f"--out {out}: {out / 'bag'} exists already: choose another folder")
+    created = _make_out(out)
     lease = None
     try:
         lease = _domain_lease(args, "run")
         summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
                           figures=not args.no_figures, chunk_size=args.chunk_size, domain_id=lease.domain_id)
-    except (StrangerError, IsolationError) as exc:
-        print(f"foa run: {exc}", file=sys.stderr)
-        return 2
-    except (RunError, FileExistsError) as exc:
+    except StrangerError as exc:
+        if not exc.started:
+            _remove_created(out, created)
+        raise BadInput(str(exc)) from None
+    except RunError as exc:
         print(f"foa run: {exc}", file=sys.stderr)
         return 1
-    except Exception as exc:   # a node refusing a parameter, say: the reason, not a traceback
-        from foa_common.params import ParameterError
-
-        if isinstance(exc, ParameterError):
-            print(f"foa run: {exc}", file=sys.stderr)
-            return 2
+    except BaseException:
+        _remove_created(out, created)
         raise
     finally:
         if lease is not None:
             lease.release()
     print(f"run folder: {summary.out_dir}")
     print(summary_table(summary, cfg))
+    print(_verdict(summary.metrics.estimates, summary.metrics.first_estimate_time, summary.status_counts))
     if summary.lost:
         print(f"foa run: messages lost in recording: {summary.lost}", file=sys.stderr)
         return 1
-    return 130 if summary.interrupted else 0
+    if summary.interrupted:
+        return 130
+    return 0 if summary.metrics.estimates else 3
 
 
 def cmd_metrics(args) -> int:
@@ -234,16 +384,28 @@ def cmd_plot(args) -> int:
 
 
 def cmd_repair(args) -> int:
-    from foa_bringup.bags import BagReadError, repair_bag
+    import pathlib
 
+    from foa_bringup.bags import BagReadError, NotMcapError, repair_bag
+
+    source, out = pathlib.Path(args.bag), pathlib.Path(args.out)
+    if not source.exists():
+        raise BadInput(f"bag {source}: no such file or folder")
+    if out.exists():
+        raise BadInput(f"--out {out}: exists already: choose a new folder")
+    parent_created = _make_out(out.parent)
     try:
-        result = repair_bag(args.bag, args.out)
-    except (BagReadError, FileExistsError) as exc:
-        print(f"foa repair: {exc}", file=sys.stderr)
-        return 1
-    print(f"wrote {args.out}: {result.messages} messages on {len(result.topics)} topics")
-    if result.error:
-        print(f"the damaged end was dropped: {result.error}")
+        result = repair_bag(source, out)
+    except (NotMcapError, BagReadError) as exc:
+        _remove_created(out.parent, parent_created)
+        raise BadInput(str(exc)) from None
+    except OSError as exc:
+        _remove_created(out.parent, parent_created)
+        raise BadInput(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
+    print(f"wrote {out}: {result.messages} messages on {len(result.topics)} topics "
+          f"from {result.chunks_kept} intact chunks; {len(result.damaged)} damaged chunks or regions skipped")
+    for line in result.error.split("; ") if result.error else []:
+        print(f"  lost: {line}")
     return 0
 
 
@@ -251,6 +413,10 @@ def cmd_sweep(args) -> int:
     from foa_bringup import sweep
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.workers < 1:
+        raise BadInput(f"--workers {args.workers}: must be >= 1")
+    if args.limit is not None and args.limit < 1:
+        raise BadInput(f"--limit {args.limit}: must be >= 1")
     try:
         plan = sweep.build_plan(args.study, runs=args.runs, cases=args.cases, modes=args.modes,
                                 factors=args.factors, overrides=args.set, duration=args.duration,
@@ -288,17 +454,24 @@ def cmd_report(args) -> int:
     import pathlib
 
     from foa_bringup import report
+    from foa_bringup.sweep import completeness
 
     if not (pathlib.Path(args.sweep) / "runs.csv").exists():
-        print(f"foa report: {args.sweep} has no runs.csv (run foa sweep first)", file=sys.stderr)
-        return 2
+        raise BadInput(f"{args.sweep} has no runs.csv (run foa sweep first)")
+    done, planned = completeness(args.sweep)
+    if planned is None:
+        raise BadInput(f"{args.sweep} has no plan.yaml: cannot tell whether the sweep is complete, so no "
+                       "conclusions are written")
+    if done < planned:
+        raise BadInput(f"{args.sweep} is incomplete: {done} of {planned} planned runs are done; no conclusions "
+                       "are written (run the same foa sweep command again to finish it)")
     report.build(args.sweep, args.out)
     print(f"wrote {args.out}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="foa", description="FOA-based AUV tracking from a USV: closed-loop runs, bag replay, metrics, "
                                 "figures and the paper's study.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -384,8 +557,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from foa_bringup.runconfig import ConfigError
+    from foa_common.isolation import IsolationError
+    from foa_common.params import ParameterError
+
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (BadInput, ConfigError, IsolationError, ParameterError) as exc:
+        print(f"foa {args.command}: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -36,7 +36,12 @@ class RunError(RuntimeError):
 
 
 class StrangerError(RunError):
-    """Something this run did not start publishes on one of its topics."""
+    """Something this run did not start publishes on one of its topics. started: whether the
+    run had begun (False: refused before any node of the run existed)."""
+
+    def __init__(self, message, started=True):
+        super().__init__(message)
+        self.started = started
 
 
 def _die_with_parent(parent_pid: int):
@@ -206,7 +211,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
         guard = StrangerGuard([recorder], OWN_NODE_NAMES, shared_participant=not processes, domain_id=domain_id)
         stranger = guard.preflight(executor)
         if stranger:
-            raise StrangerError(f"{stranger} (DDS domain {domain_id}); nothing was run")
+            raise StrangerError(f"{stranger} (DDS domain {domain_id}); nothing was run", started=False)
         if processes:
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
             for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:

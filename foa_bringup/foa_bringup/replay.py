@@ -51,6 +51,10 @@ class ReplayStranger(ReplayError):
     """Something the replay did not start publishes on one of its topics."""
 
 
+class ReplayInputError(ReplayError):
+    """The bag cannot be replayed as given (missing, unreadable, no FOA topic, wrong types)."""
+
+
 @dataclass
 class ReplayResult:
     steps: int = 0
@@ -61,6 +65,16 @@ class ReplayResult:
     counters: dict = field(default_factory=dict)
     wall_time: float = 0.0
     sim_time: float = 0.0
+    first_estimate_time: float = float("nan")     # bag time of the first estimate [s]
+    status_counts: dict = field(default_factory=dict)   # estimate status name -> count
+
+
+def status_counts(estimates) -> dict:
+    """{status name: count} of AuvStateEstimate messages (names from the message's constants)."""
+    names = {getattr(AuvStateEstimate, k): k[len("STATUS_"):].lower() for k in dir(AuvStateEstimate)
+             if k.startswith("STATUS_") and isinstance(getattr(AuvStateEstimate, k), int)}
+    counts = Counter(names.get(e.status, str(e.status)) for e in estimates)
+    return {name: counts[name] for name in sorted(counts, key=lambda n: -counts[n])}
 
 
 class BagPlayer(Node):
@@ -145,9 +159,11 @@ def _check_guard(guard):
         raise ReplayStranger(f"{stranger} (DDS domain {guard.domain_id}); replay stopped")
 
 
-def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None) -> ReplayResult:
+def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None,
+           parameters=None) -> ReplayResult:
     """Replay `bag` into a fresh estimator_node; write out_dir/estimates (MCAP bag) and
-    out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r).
+    out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r);
+    parameters: {name: value} overrides of the estimator's parameters (checked by the caller).
     domain_id: the DDS domain (default: a private one, leased for the replay)."""
     import rclpy
     from rclpy.context import Context
@@ -158,15 +174,15 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
     from foa_estimator.node import EstimatorNode
 
     out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     bag_out = out_dir / "estimates"
     if bag_out.exists():
-        raise ReplayError(f"{bag_out} exists already: choose another --out folder")
+        raise ReplayInputError(f"{bag_out} exists already: choose another --out folder")
     result = ReplayResult()
     try:
         available = bag_topics(bag)
     except Exception as exc:
-        raise ReplayError(f"cannot open bag {bag}: {exc}") from exc
+        raise ReplayInputError(f"cannot open bag {bag}: {exc}") from None
+    out_dir.mkdir(parents=True, exist_ok=True)
     lease = lease_domain() if domain_id is None else None
     domain_id = lease.domain_id if lease is not None else domain_id
     context = Context()
@@ -175,6 +191,7 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
     writer = None
     try:
         estimator = EstimatorNode(context=context, parameter_overrides=[
+            *(Parameter(k, value=v) for k, v in (parameters or {}).items()),
             Parameter("lockstep", value=True), Parameter("step_period", value=0.0),
             Parameter("lockstep_upstream", value=[PLAYER])])
         inputs = {estimator.resolve_topic_name(estimator.params[param]): cls for param, cls in INPUTS.items()}
@@ -182,8 +199,13 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         foa_topic = estimator.resolve_topic_name(estimator.params["foa_topic"])
         missing = [t for t in inputs if t not in available]
         if foa_topic in missing:
-            raise ReplayError(f"bag {bag} has no FOA topic {foa_topic} (it has: {sorted(available)}); "
-                              "remap with -r if it is there under another name")
+            raise ReplayInputError(f"bag {bag} has no FOA topic {foa_topic} (it has: {sorted(available)}); "
+                                   "remap with -r if it is there under another name")
+        for topic, cls in inputs.items():
+            want = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+            if topic in available and available[topic] != want:
+                raise ReplayInputError(f"bag {bag}: topic {topic} has type {available[topic]}, the estimator "
+                                       f"reads {want} there (remap with -r, or fix the bag)")
         result.ignored_topics = tuple(sorted(set(available) - set(inputs)))
         for topic in missing:
             inputs.pop(topic)
@@ -206,7 +228,7 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
             result.read_error = str(exc)
         messages.sort(key=lambda m: m.log_time_ns)   # a scan reads chunks in file order
         if not messages:
-            raise ReplayError(f"bag {bag} holds no messages on {sorted(inputs)}"
+            raise ReplayInputError(f"bag {bag} holds no messages on {sorted(inputs)}"
                               + (f" ({result.read_error})" if result.read_error else ""))
         steps = list(_split_steps(messages, foa_topic))
         iterator = steps
@@ -235,6 +257,10 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         estimate_topic = next(iter(outputs))
         estimates = [deserialize_message(raw, AuvStateEstimate) for raw in player.received[estimate_topic]]
         result.estimates = len(estimates)
+        result.status_counts = status_counts(estimates)
+        if estimates:
+            stamp = estimates[0].header.stamp
+            result.first_estimate_time = stamp.sec + stamp.nanosec * 1e-9 - messages[0].log_time_ns * 1e-9
         result.counters = dict(estimator.all_counters())
         write_csv(out_dir / "estimates.csv", estimates)
         executor.shutdown()

@@ -1,13 +1,20 @@
 """The run configuration of `foa run` and `foa sweep`: defaults from config/run.yaml, overrides
-as `SECTION.NAME=VALUE`, and the mapping of run-level settings onto each node's parameters.
+as `SECTION.NAME=VALUE` (or `SECTION.NAME:=VALUE`, the same), and the mapping of run-level
+settings onto each node's parameters.
 
-Pure Python (no rclpy): the sweep's workers and the tests resolve configs without ROS.
+Every value is checked before anything starts: run settings here, node parameters against the
+node's declared table (the `PARAMS` of its module; unknown names get the nearest known one, an
+integer for a double is converted), so a resolved config holds only validated values.
+No node is built here (the tables are plain data), so the sweep's workers and the tests resolve
+configs without a ROS graph.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 import pathlib
+import re
 
 import yaml
 
@@ -17,8 +24,39 @@ RUN_KEYS = ("case", "mode", "seed", "duration", "step_period", "window_size", "e
             "divergence_error")
 
 
+# Where each node's parameter table lives (importing the module is enough to read it).
+PARAM_TABLES = {"sim_clock": "foa_common.clock_node", "auv_sim": "auv_sim.node", "usv_sim": "usv_sim.node",
+                "estimator": "foa_estimator.node", "planner": "foa_planner.node"}
+# Run settings that are one node's parameter, checked with that parameter's spec.
+RUN_SPECS = {"case": ("auv_sim", "case"), "mode": ("planner", "mode"), "estimator_method": ("estimator", "method"),
+             "window_size": ("estimator", "window_size"), "step_period": ("auv_sim", "ping_interval"),
+             "seed": ("auv_sim", "seed")}
+WIRING = ("lockstep", "lockstep_upstream", "command_upstream")
+_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*$")
+
+
 class ConfigError(ValueError):
     pass
+
+
+def param_table(node: str):
+    """The Param specs that `node` declares."""
+    import importlib
+
+    return importlib.import_module(PARAM_TABLES[node]).PARAMS
+
+
+def split_item(item: str, what: str = "-p"):
+    """'NODE.NAME=VALUE' or 'NODE.NAME:=VALUE' -> (NODE, NAME, value text)."""
+    eq = item.find("=")
+    if eq > 0 and item[eq - 1] == ":":
+        key, text = item[:eq - 1], item[eq + 1:]
+    else:
+        key, text = item[:eq], item[eq + 1:]
+    if eq < 0 or not _KEY.match(key.strip()):
+        raise ConfigError(f"{what} {item!r}: expected SECTION.NAME=VALUE (e.g. run.seed=3, auv_sim.start_depth=150)")
+    section, name = key.strip().split(".", 1)
+    return section, name, text
 
 
 def default_config_path() -> pathlib.Path:
@@ -31,9 +69,30 @@ def default_config_path() -> pathlib.Path:
 
 
 def load(path=None) -> dict:
-    data = yaml.safe_load(pathlib.Path(path or default_config_path()).read_text())
-    cfg = {"run": dict(data.get("run") or {}), "nodes": {n: dict((data.get("nodes") or {}).get(n) or {}) for n in NODES}}
-    validate(cfg)
+    path = pathlib.Path(path or default_config_path())
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"--config {path}: cannot read it ({exc.strerror or exc})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"--config {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("run") or {}, dict) \
+            or not isinstance(data.get("nodes") or {}, dict):
+        raise ConfigError(f"--config {path}: expected a mapping with 'run' and 'nodes' sections")
+    unknown = set(data) - {"run", "nodes"}
+    if unknown:
+        raise ConfigError(f"--config {path}: unknown sections {sorted(unknown)} (run, nodes)")
+    nodes = data.get("nodes") or {}
+    stray = set(nodes) - set(NODES)
+    if stray:
+        raise ConfigError(f"--config {path}: unknown nodes {sorted(stray)} (known: {', '.join(NODES)})")
+    if not all(isinstance(v or {}, dict) for v in nodes.values()):
+        raise ConfigError(f"--config {path}: each node section must be a mapping of parameters")
+    cfg = {"run": dict(data.get("run") or {}), "nodes": {n: dict(nodes.get(n) or {}) for n in NODES}}
+    try:
+        validate(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"--config {path}: {exc}") from None
     return cfg
 
 
@@ -51,38 +110,60 @@ def parse_value(text: str):
 def apply_overrides(cfg: dict, overrides) -> dict:
     """Overrides 'run.KEY=VALUE' or 'NODE.PARAM=VALUE' (NODE in auv_sim, usv_sim, estimator,
     planner); returns a new config."""
+    from foa_common.params import nearest
+
     cfg = copy.deepcopy(cfg)
     for item in overrides or ():
-        if "=" not in item or "." not in item.split("=", 1)[0]:
-            raise ConfigError(f"override {item!r}: expected SECTION.NAME=VALUE (e.g. run.seed=3, auv_sim.start_depth=150)")
-        key, value = item.split("=", 1)
-        section, name = key.split(".", 1)
+        section, name, value = split_item(item)
         if section == "run":
             if name not in RUN_KEYS:
-                raise ConfigError(f"override {item!r}: unknown run setting {name!r} (known: {', '.join(RUN_KEYS)})")
+                raise ConfigError(f"-p {item!r}: unknown run setting 'run.{name}'{nearest(name, RUN_KEYS, 'run.')}")
             cfg["run"][name] = parse_value(value)
         elif section in NODES:
             cfg["nodes"][section][name] = parse_value(value)
         else:
-            raise ConfigError(f"override {item!r}: unknown section {section!r} (run, {', '.join(NODES)})")
+            raise ConfigError(f"-p {item!r}: unknown section {section!r}{nearest(section, ('run',) + NODES)} "
+                              f"(run, {', '.join(NODES)})")
     validate(cfg)
     return cfg
 
 
 def validate(cfg: dict) -> None:
+    """Check (and convert in place: integers for doubles) every run setting and node parameter."""
+    from foa_common.params import ParameterError, check_values, coerce, nearest
+
     run = cfg["run"]
+    unknown = [k for k in run if k not in RUN_KEYS]
+    if unknown:
+        raise ConfigError(f"unknown run setting 'run.{unknown[0]}'{nearest(unknown[0], RUN_KEYS, 'run.')}")
     missing = [k for k in RUN_KEYS if k not in run]
     if missing:
         raise ConfigError(f"run settings missing: {missing}")
-    if not isinstance(run["seed"], int) or run["seed"] < 0:
+    if isinstance(run["seed"], bool) or not isinstance(run["seed"], int) or run["seed"] < 0:
         raise ConfigError(f"run.seed must be an integer >= 0, got {run['seed']!r}")
     for key in ("duration", "step_period", "divergence_error"):
-        if not isinstance(run[key], (int, float)) or isinstance(run[key], bool) or not run[key] > 0:
-            raise ConfigError(f"run.{key} must be a positive number, got {run[key]!r}")
-    if not isinstance(run["window_size"], int) or run["window_size"] < 6:
+        value = run[key]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) \
+                or not value > 0:
+            raise ConfigError(f"run.{key} must be a positive finite number, got {value!r}")
+        run[key] = float(value)
+    if isinstance(run["window_size"], bool) or not isinstance(run["window_size"], int) or run["window_size"] < 6:
         raise ConfigError(f"run.window_size must be an integer >= 6, got {run['window_size']!r}")
     if steps(cfg) < 1:
         raise ConfigError(f"run.duration {run['duration']} s is shorter than one step of {run['step_period']} s")
+    try:
+        for key, (node, name) in RUN_SPECS.items():
+            spec = next(p for p in param_table(node) if p.name == name)
+            run[key] = coerce(spec, run[key], f"run.{key}")
+        for node in NODES:
+            clash = set(cfg["nodes"][node]) & set(WIRING)
+            if clash:
+                raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
+            cfg["nodes"][node] = check_values(param_table(node), cfg["nodes"][node], f"{node}.")
+        for node, values in node_parameters(cfg).items():
+            check_values(param_table(node), values, f"{node}.")
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def steps(cfg: dict) -> int:
@@ -103,7 +184,7 @@ def node_parameters(cfg: dict) -> dict:
                     "lockstep_upstream": ["estimator", "usv_sim"]},
     }
     for node in NODES:
-        clash = set(cfg["nodes"][node]) & {"lockstep", "lockstep_upstream", "command_upstream"}
+        clash = set(cfg["nodes"][node]) & set(WIRING)
         if clash:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
         params[node].update(cfg["nodes"][node])

@@ -11,7 +11,7 @@ RUN_DIR/
 from __future__ import annotations
 
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import yaml
 
@@ -28,6 +28,7 @@ class RunSummary:
     interrupted: bool
     lost: dict
     recorded: dict
+    status_counts: dict = field(default_factory=dict)
 
 
 def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
@@ -64,8 +65,11 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
 
         run_figures(run_tables, out_dir / "figures",
                     title=f"({cfg['run']['case']}, {cfg['run']['mode']}, seed {cfg['run']['seed']})")
+    from foa_bringup.replay import status_counts
+
+    estimates = [obj for topic, _, obj in outcome.messages if topic == "/auv/estimate"]
     return RunSummary(out_dir, result, outcome.steps_done, outcome.wall_time, rtf, outcome.interrupted,
-                      outcome.lost, dict(writer.counts))
+                      outcome.lost, dict(writer.counts), status_counts(estimates))
 
 
 def summary_table(summary: RunSummary, cfg: dict) -> str:

@@ -53,6 +53,15 @@ def default_sweep_path() -> pathlib.Path:
 def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
                config=None, sweep_config=None):
     """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', or 'all'."""
+    from foa_common.params import nearest
+
+    if runs is not None and runs < 1:
+        raise ValueError(f"--runs {runs}: must be >= 1 (Monte Carlo runs per cell)")
+    for option, given, (node, name) in (("--cases", cases, ("auv_sim", "case")), ("--modes", modes, ("planner", "mode"))):
+        known = next(p for p in runconfig.param_table(node) if p.name == name).choices
+        for value in given or ():
+            if value not in known:
+                raise ValueError(f"{option}: unknown {name} {value!r}{nearest(value, known)} (known: {', '.join(known)})")
     spec = yaml.safe_load(pathlib.Path(sweep_config or default_sweep_path()).read_text())
     base = list(overrides or []) + [f"run.duration={duration or spec['duration']}"]
     config_path = str(config or runconfig.default_config_path())
@@ -154,6 +163,20 @@ class SweepResult:
     failed: int
     wall_time: float
     complete: bool
+
+
+def completeness(out) -> tuple:
+    """(runs in OUT/runs.csv that the plan holds, runs the plan holds) of a sweep folder; the
+    plan is OUT/plan.yaml, written when the sweep started ((n, None) without one)."""
+    out = pathlib.Path(out)
+    rows = read_rows(out / "runs.csv")
+    plan_path = out / "plan.yaml"
+    if not plan_path.exists():
+        return len(rows), None
+    plan = yaml.safe_load(plan_path.read_text()) or {}
+    cells = set(plan.get("cells") or [])
+    done = sum(1 for r in rows if f"{r['study']}:{r['cell']}" in cells) if cells else len(rows)
+    return done, int(plan.get("runs", 0))
 
 
 def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, domain_id=None) -> SweepResult:

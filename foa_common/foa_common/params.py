@@ -104,9 +104,83 @@ def declare_all(node, specs: Sequence[Param]) -> dict:
     return values
 
 
-def defaults(specs: Sequence[Param]) -> dict:
-    """{name: default} of a spec table (used by the config-YAML consistency test)."""
-    return {spec.name: spec.default for spec in specs}
+def _kind(value) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (list, tuple)):
+        return "a list"
+    return type(value).__name__
+
+
+def coerce(spec: Param, value, label: str | None = None):
+    """`value` as the type of `spec`'s default (an integer for a double is converted, and so
+    are integer entries of a list of doubles), checked against the spec; ParameterError naming
+    the parameter (as `label`) and the reason otherwise."""
+    label = label or spec.name
+    default = spec.default
+
+    def refuse(why):
+        raise ParameterError(f"parameter '{label}' = {value!r} refused: {why} ({spec.description})")
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            refuse(f"must be true or false, not {_kind(value)}")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            refuse(f"must be an integer, not {_kind(value)}")
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            refuse(f"must be a number, not {_kind(value)}")
+        value = float(value)
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            refuse(f"must be a string, not {_kind(value)}")
+    elif isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)):
+            refuse(f"must be a list, not {_kind(value)}")
+        value = list(value)
+        if default and isinstance(default[0], float):
+            value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
+    try:
+        spec.check(value)
+    except ParameterError as exc:
+        raise ParameterError(str(exc).replace(f"parameter '{spec.name}'", f"parameter '{label}'", 1)) from None
+    return value
+
+
+def nearest(name: str, known, prefix: str = "") -> str:
+    """' (did you mean PREFIX+X?)' for the closest known name X, or ''."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean '{prefix}{close[0]}'?)" if close else ""
+
+
+def check_values(specs: Sequence[Param], values: dict, prefix: str = "") -> dict:
+    """{name: coerced value} of `values` checked against the table `specs`: unknown names are
+    refused with the nearest known one, values with the reason. prefix: e.g. 'planner.'."""
+    table = {spec.name: spec for spec in specs}
+    out = {}
+    for name, value in values.items():
+        if name not in table:
+            raise ParameterError(f"unknown parameter '{prefix}{name}'{nearest(name, table, prefix)}")
+        out[name] = coerce(table[name], value, f"{prefix}{name}")
+    return out
+
+
+def table_text(specs: Sequence[Param]) -> str:
+    """The parameter table of a node for --help: name, type, default, unit, range, meaning."""
+    rows = [("parameter", "default", "unit", "range", "meaning")]
+    for spec in specs:
+        rows.append((spec.name, _yaml_value(spec.default), spec.unit, _range_text(spec), spec.description))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    return "\n".join("  " + "  ".join(r[i].ljust(widths[i]) for i in range(4)) + "  " + r[4] for r in rows)
 
 
 def _yaml_value(value) -> str:
