@@ -21,7 +21,7 @@ class EstimatorConfig:
     window_size: int = 8                   # N FOA measurements per window (>= 6)
     sound_speed: float = 1500.0            # c0 [m/s]
     sound_speed_std: float = 1.0           # sigma_c [m/s]: seasonal/depth variation of c around c0
-    accel_noise_variance: float = 1e-3     # the filter's sigma_u_a^2 [m^2/s^4]
+    accel_noise_variance: float = 1e-4     # the filter's sigma_u_a^2 [m^2/s^4]: an AUV on a leg under speed/heading control
     # sigma_u_a^2 the initial constant-velocity fit allows for (None: accel_noise_variance).
     init_accel_noise_variance: Optional[float] = None
     k_e_db: float = -100.0                 # eqs. 11-12 (the paper's values)

@@ -41,7 +41,7 @@ PARAMS = (
     Param("window_size", 8, "FOA measurements per window N", "", low=6, high=100),
     Param("sound_speed", 1500.0, "nominal sound speed c0", "m/s", low=1000.0, high=2000.0),
     Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c", "m/s", low=0.0, high=100.0),
-    Param("accel_noise_variance", 1e-3, "AUV acceleration noise variance the filter assumes", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True),
+    Param("accel_noise_variance", 1e-4, "AUV acceleration noise variance the filter assumes", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True),
     Param("init_accel_noise_variance", 0.0, "AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance)", "m^2/s^4", low=0.0, high=10.0),
     Param("gate_probability", 0.9999, "NIS gate probability (chi-square, 1 dof)", "", low=0.5, high=0.999999),
     Param("search_radius", 600.0, "initial search radius around the USV", "m", low=10.0, high=10000.0),

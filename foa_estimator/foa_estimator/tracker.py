@@ -64,6 +64,18 @@ class TrackState:
         return bool(self.hypotheses)
 
 
+def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
+    """One Gaussian with the mean and covariance of the two-component mixture."""
+    top = max(a.log_weight, b.log_weight)
+    wa, wb = math.exp(a.log_weight - top), math.exp(b.log_weight - top)
+    total = wa + wb
+    wa, wb = wa / total, wb / total
+    x = wa * a.x + wb * b.x
+    P = wa * (a.P + np.outer(a.x - x, a.x - x)) + wb * (b.P + np.outer(b.x - x, b.x - x))
+    nis = a.nis if a.log_weight >= b.log_weight else b.nis
+    return GaussianHypothesis(x, 0.5 * (P + P.T), top + math.log(total), nis)
+
+
 def _mixture(hypotheses):
     """(weights normalised, the dominant's mean, covariance with the modes' spread)."""
     logw = np.array([h.log_weight for h in hypotheses])
@@ -86,6 +98,7 @@ class FoaTracker:
         self.updater = make_updater(config)
         self.initiator = FoaInitiator(config, self.updater.model)
         self._consistency_limit = float(chi2.ppf(config.consistency_probability, config.consistency_window))
+        self._merge_limit = float(chi2.ppf(0.99, STATE_DIM))
         self.counters: Counter = Counter()
         self.track_id = 0
         self.last_good: Optional[Estimate] = None
@@ -248,14 +261,10 @@ class FoaTracker:
         gap = obs.time - state.last_accepted
         updated, outcomes, used_depth = [], [], 0
         for h in state.hypotheses:
-            x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
-            P = compiled.make_pd(P, cfg.min_variance)
-            x, P, used_depth = self._depth_updates(x, P, state.depth_cursor, obs.time)
-            outcome = self.updater.update(x, P, obs, self.window, obs.time)
+            new, outcome, used_depth = self._step_hypothesis(h, obs, state)
             if outcome.outcome == "undefined":
                 self.counters["foa_model_undefined"] += 1
-            nis = (h.nis + (outcome.nis,))[-cfg.consistency_window:] if outcome.accepted else h.nis
-            updated.append(GaussianHypothesis(outcome.x, outcome.P, h.log_weight + outcome.log_likelihood, nis))
+            updated.append(new)
             outcomes.append(outcome)
         order = sorted(range(len(updated)), key=lambda i: -updated[i].log_weight)
         updated = [updated[i] for i in order]
@@ -299,6 +308,18 @@ class FoaTracker:
             reason = "FOA rejected by the gate"
         return self._estimate(obs.time, nis, accepted, used_depth, reason)
 
+    def _step_hypothesis(self, h: GaussianHypothesis, obs: FoaObservation, state: TrackState):
+        """One mode through one FOA: predict (constant velocity), the depth reports since the
+        last FOA, the FOA update; its weight grows by the FOA's log-likelihood.
+        Returns (new mode, UpdateOutcome, depth reports used)."""
+        cfg = self.config
+        x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
+        P = compiled.make_pd(P, cfg.min_variance)
+        x, P, used_depth = self._depth_updates(x, P, state.depth_cursor, obs.time)
+        outcome = self.updater.update(x, P, obs, self.window, obs.time)
+        nis = (h.nis + (outcome.nis,))[-cfg.consistency_window:] if outcome.accepted else h.nis
+        return GaussianHypothesis(outcome.x, outcome.P, h.log_weight + outcome.log_likelihood, nis), outcome, used_depth
+
     def _depth_updates(self, x, P, cursor, now):
         used = 0
         rolling = self.updater.reuses_newest_depth
@@ -325,23 +346,37 @@ class FoaTracker:
                 return d
         return None
 
-    def _manage_modes(self, hyps, resolved_for, dominant_changed):
-        """Prune, merge, resolve: returns (modes best first, resolved_for, reason)."""
-        cfg = self.config
+    def _reduce(self, hyps):
+        """Modes best first, those far behind pruned, those that are one mode merged."""
+        hyps = sorted(hyps, key=lambda h: -h.log_weight)
         best = hyps[0].log_weight
-        kept = [hyps[0]]
-        for h in hyps[1:]:
-            if best - h.log_weight > cfg.prune_log_ratio:
+        kept = []
+        for h in hyps:
+            if best - h.log_weight > self.config.prune_log_ratio:
                 self.counters["mode_pruned"] += 1
                 continue
-            d = h.x - kept[0].x
-            try:
-                if float(d @ np.linalg.solve(kept[0].P, d)) < 1.0:   # the same mode twice: merge
+            for i, k in enumerate(kept):
+                d = h.x - k.x
+                try:
+                    close = float(d @ np.linalg.solve(h.P + k.P, d)) < self._merge_limit
+                except np.linalg.LinAlgError:
+                    close = False
+                if close:
+                    kept[i] = _merge(k, h)
                     self.counters["mode_merged"] += 1
-                    continue
-            except np.linalg.LinAlgError:
-                pass
-            kept.append(h)
+                    break
+            else:
+                kept.append(h)
+        return sorted(kept, key=lambda h: -h.log_weight)
+
+    def _manage_modes(self, hyps, resolved_for, dominant_changed):
+        """Prune, merge, resolve: returns (modes best first, resolved_for, reason).
+
+        Two modes whose means are within the 99 % region of their summed covariances are one
+        mode split in two (a broad posterior, not a mirror): they are merged by moment
+        matching (Salmond's mixture reduction) with their likelihoods added."""
+        cfg = self.config
+        kept = self._reduce(hyps)
         kept = kept[:cfg.max_hypotheses]
         reason = ""
         if dominant_changed:
@@ -435,7 +470,7 @@ class FoaTracker:
         if not hyps:
             self.counters["init_batch_fit_failed"] += 1
             hyps = predicted
-        hyps = sorted(hyps, key=lambda h: -h.log_weight)
+        hyps = self._reduce(hyps)
         lead = hyps[0].log_weight - hyps[1].log_weight if len(hyps) > 1 else math.inf
         resolved = lead >= cfg.resolve_log_ratio
         if resolved and len(hyps) > 1 and state.resolved_for < 0:
@@ -522,8 +557,10 @@ class FoaTracker:
         elif ambiguous:
             status = STATUS_DEGRADED
             reason = reason or f"ambiguous: {len(state.hypotheses)} hypotheses, dominant weight {weights[0]:.2f}"
-        elif reason or crlb[0] < 0:
-            status, reason = STATUS_DEGRADED, reason or "window not observable"
+        elif reason:
+            # (The window's own CRLB may be unobservable while the track is not: the crlb
+            # field says so; the status is the track's.)
+            status = STATUS_DEGRADED
         else:
             status = STATUS_TRACKING
         estimate = Estimate(time, dom.x.copy(), P.copy(), status, reason, crlb, len(self.window), used_depth, nis,
