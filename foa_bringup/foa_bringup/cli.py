@@ -3,6 +3,7 @@
   foa run       one closed-loop run (both sims, estimator, planner, clock, recorder) into a run folder
   foa replay    a recorded bag into the estimator
   foa metrics   metrics of any bag with ground truth
+  foa info      what a bag holds: topics, types, counts, duration, run config, seed
   foa plot      redraw the figures of a run folder or a sweep folder
   foa sweep     the paper's study: Monte Carlo over cases x trajectories, and the factor sweeps
   foa repair    rewrite a bag whose recorder was killed into a complete one
@@ -362,6 +363,55 @@ def cmd_metrics(args) -> int:
     return 0
 
 
+def cmd_info(args) -> int:
+    """Like `ros2 bag info`: files, storage, duration, messages per topic and type, and the run
+    config and seed a `foa run` bag carries; a damaged bag is read by a scan and says so."""
+    import pathlib
+
+    from foa_bringup.bags import BagReadError, NotMcapError, bag_custom_data, read_messages
+
+    path = pathlib.Path(args.bag)
+    if not path.exists():
+        raise BadInput(f"bag {path}: no such file or folder")
+    counts, types, first, last, damage = {}, {}, None, None, ""
+    try:
+        for msg in read_messages(path):
+            counts[msg.topic] = counts.get(msg.topic, 0) + 1
+            types[msg.topic] = msg.msgtype
+            first = msg.log_time_ns if first is None else min(first, msg.log_time_ns)
+            last = msg.log_time_ns if last is None else max(last, msg.log_time_ns)
+    except NotMcapError as exc:
+        raise BadInput(str(exc)) from None
+    except BagReadError as exc:
+        if not counts:
+            raise BadInput(str(exc)) from None
+        damage = str(exc)
+    files = sorted(path.glob("*.mcap")) + sorted(path.glob("*.db3")) if path.is_dir() else [path]
+    size = sum(f.stat().st_size for f in files)
+    duration = (last - first) * 1e-9 if counts else 0.0
+    print(f"Files:             {', '.join(f.name for f in files)}")
+    print(f"Bag size:          {size / 1024:.1f} KiB")
+    print(f"Storage id:        {'sqlite3' if any(f.suffix == '.db3' for f in files) else 'mcap'}")
+    print(f"Duration:          {duration:.3f} s")
+    if counts:
+        print(f"Start:             {first * 1e-9:.9f} s")
+        print(f"End:               {last * 1e-9:.9f} s")
+    print(f"Messages:          {sum(counts.values())}")
+    width = max((len(t) for t in counts), default=0)
+    for i, topic in enumerate(sorted(counts)):
+        label = "Topic information: " if i == 0 else " " * 19
+        print(f"{label}Topic: {topic.ljust(width)} | Type: {types[topic]} | Count: {counts[topic]}")
+    if damage:
+        print(f"Damaged:           {damage}")
+    custom = bag_custom_data(path)
+    print(f"Seed:              {custom.get('seed', '(none: not a foa run bag)')}")
+    if custom.get("foa_run_config"):
+        print("Run config:")
+        for line in str(custom["foa_run_config"]).rstrip().splitlines():
+            print(f"  {line}")
+    return 0
+
+
 def cmd_plot(args) -> int:
     import pathlib
 
@@ -518,6 +568,12 @@ def build_parser() -> argparse.ArgumentParser:
     met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
     met.add_argument("--json", action="store_true", help="print JSON")
     met.set_defaults(func=cmd_metrics)
+
+    info = sub.add_parser("info", help="what a bag holds: topics, types, counts, duration, run config, seed",
+                          description="Like `ros2 bag info`, plus the run config and seed of a foa run bag. "
+                                      "A damaged bag is read as far as it can be and says so.")
+    info.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file)")
+    info.set_defaults(func=cmd_info)
 
     plot = sub.add_parser("plot", help="redraw the figures of a run folder or a sweep folder")
     plot.add_argument("folder")

@@ -8,14 +8,39 @@ from typing import Callable
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from foa_common.params import ParameterError
+from foa_common.params import ParameterError, table_text
+
+
+def _wants_help(argv) -> bool:
+    """-h/--help among the arguments before --ros-args (ROS arguments are never ours)."""
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    return any(a in ("-h", "--help") for a in own)
+
+
+def help_text(factory, executable: str) -> str:
+    """The node's usage and its parameter table (the PARAMS of the module defining it)."""
+    module = sys.modules.get(getattr(factory, "__module__", ""), None)
+    specs = getattr(module, "PARAMS", ())
+    doc = (getattr(factory, "__doc__", "") or "").strip().splitlines()
+    lines = [f"usage: {executable} [--ros-args [-p NAME:=VALUE] [--params-file FILE] [-r FROM:=TO] ...]", ""]
+    if doc:
+        lines += [doc[0], ""]
+    lines += ["A ROS 2 node: parameters, remappings and params files as with any node (--ros-args).",
+              "Bad parameter values are refused at start with the reason (exit code 2).", ""]
+    lines.append(table_text(specs) if specs else "(no parameters)")
+    return "\n".join(lines)
 
 
 def run_node(factory: Callable[[], object], args=None, done: Callable[[object], bool] | None = None) -> int:
     """Run the node built by `factory` until Ctrl-C, shutdown, or done(node) is true.
 
-    A refused parameter ends the process with exit code 2 and the reason on stderr.
+    `--help` (before any --ros-args) prints the node's parameter table and exits 0 without
+    starting ROS. A refused parameter ends the process with exit code 2 and the reason on stderr.
     """
+    argv = list(sys.argv if args is None else args)
+    if _wants_help(argv):
+        print(help_text(factory, (argv[0] if argv else "node").rsplit("/", 1)[-1]))
+        return 0
     rclpy.init(args=args)
     node = None
     executor = SingleThreadedExecutor()
