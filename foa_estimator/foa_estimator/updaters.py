@@ -49,11 +49,9 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
                          sound_speed_var, k_e_db, beta, l0, min_variance, gate, iterations):
     """(code, x, P, nis, S): code 0 accepted, 1 gated, 2 model undefined at the prior.
 
-    Iterate i: x_{i+1} = x_prior + K_i (z - g(x_i) - h_i (x_prior - x_i)), which is the Joseph
-    update of the prior with that innovation; an iterate that leaves the model's domain or the
-    prior's 5-sigma region is discarded and the previous one kept (the prior itself if the
-    first step is refused: a step that large is the linearisation failing, not information).
-    The covariance is the Joseph update linearised at the accepted iterate."""
+    Iterate i: x_{i+1} = x_prior + K_i (z - g(x_i) - h_i (x_prior - x_i)) (the Joseph update of
+    the prior with that innovation), backtracked until it lowers the MAP cost; the covariance
+    is the Joseph update linearised at the accepted iterate."""
     h = np.empty(6)
     status, g, R = compiled.foa_measurement(x_prior, 0.0, p_s, v_s, f0, c0, model_delay, given_variance, cov_v,
                                             cov_p, sound_speed_var, k_e_db, beta, l0, min_variance, h)
@@ -63,28 +61,43 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
     nis = (z - g) ** 2 / S0
     if nis > gate:
         return 1, x_prior, P_prior, nis, S0
-    # x: the accepted iterate (the prior to start with); g_i, h_i, R_i: the model there.
+    # Gauss-Newton on J(x) = (x - x_prior)' P_prior^-1 (x - x_prior) + (z - g(x))^2 / R with
+    # backtracking: a step that does not lower J (the linearisation failing far from x) is
+    # halved until it does, so an iterate never makes the fit worse. x: the accepted iterate;
+    # g_i, h_i, R_i: the model there.
     x = x_prior.copy()
     g_i, h_i, R_i = g, h.copy(), R
-    P_new = P_prior
+    J = (z - g) ** 2 / R
+    h_c = np.empty(6)
     for it in range(iterations):
         innovation = z - g_i - h_i @ (x_prior - x)
-        x_cand, P_cand, S = compiled.joseph_update(x_prior, P_prior, innovation, h_i, R_i)
-        d = x_cand - x_prior
-        if not np.all(np.isfinite(x_cand)) or d @ np.linalg.solve(P_prior, d) > 25.0:
-            if it == 0:
-                P_new = P_cand      # the information is used; the oversized step is not
+        x_gn, _, _ = compiled.joseph_update(x_prior, P_prior, innovation, h_i, R_i)
+        if not np.all(np.isfinite(x_gn)):
             break
-        step = np.max(np.abs(x_cand - x))
-        x, P_new = x_cand, P_cand
-        if step < 1e-9 or it == iterations - 1:
+        accepted = False
+        alpha = 1.0
+        for _ in range(6):
+            x_try = x + alpha * (x_gn - x)
+            status, g_t, R_t = compiled.foa_measurement(x_try, 0.0, p_s, v_s, f0, c0, model_delay, given_variance,
+                                                        cov_v, cov_p, sound_speed_var, k_e_db, beta, l0,
+                                                        min_variance, h_c)
+            if status == compiled.OK:
+                d = x_try - x_prior
+                J_try = d @ np.linalg.solve(P_prior, d) + (z - g_t) ** 2 / R_t
+                if J_try <= J:
+                    accepted = True
+                    break
+            alpha *= 0.5
+        if not accepted:
             break
-        h_c = np.empty(6)
-        status, g_c, R_c = compiled.foa_measurement(x, 0.0, p_s, v_s, f0, c0, model_delay, given_variance, cov_v,
-                                                    cov_p, sound_speed_var, k_e_db, beta, l0, min_variance, h_c)
-        if status != compiled.OK:
+        step = np.max(np.abs(x_try - x))
+        x, J = x_try, J_try
+        g_i, R_i = g_t, R_t
+        h_i = h_c.copy()
+        if step < 1e-9:
             break
-        g_i, h_i, R_i = g_c, h_c, R_c
+    # The covariance from the linearisation at the accepted iterate.
+    _, P_new, _ = compiled.joseph_update(x_prior, P_prior, 0.0, h_i, R_i)
     x_new = x
     return 0, x_new, compiled.make_pd(P_new, min_variance), nis, S0
 
