@@ -3,7 +3,7 @@
 <package format="3">
   <name>foa_bringup</name>
   <version>0.1.0</version>
-  <description>The `foa` command of the FOA navigation stack: replay of rosbag2 bags into the estimator (and, later, closed-loop runs, sweeps and plots).</description>
+  <description>The `foa` command of the FOA navigation stack: closed-loop runs (graph, processes, fast path) with the recorder, bag replay, repair and info, metrics, figures, sweeps and the report.</description>
   <maintainer email="maintainers@foa-nav.org">FOA navigation maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -17,6 +17,19 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>auv_sim</exec_depend>
+  <exec_depend>usv_sim</exec_depend>
+  <exec_depend>foa_planner</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
