@@ -95,6 +95,60 @@ def _domain_lease(args, command):
     return lease
 
 
+def _add_live_options(parser):
+    parser.add_argument("--foxglove", action="store_true",
+                        help="serve a live view on a Foxglove WebSocket on 127.0.0.1 (estimate, 2-sigma ellipse, "
+                             "truth, USV, planned path; layout: foa_bringup/config/foxglove_layout.json). "
+                             "It only observes: what is recorded is the same without it")
+    parser.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                        help="port of the live view (default 8765; 0: a free one, printed)")
+    parser.add_argument("--foxglove-wait", type=float, default=0.0, metavar="S",
+                        help="wait up to S seconds for a Foxglove client before the first step (default 0)")
+    parser.add_argument("--foxglove-hold", type=float, default=0.0, metavar="S",
+                        help="keep serving S seconds after the end (inf: until Ctrl-C; default 0); a client "
+                             "connecting late gets the latest message of every channel")
+
+
+def _start_view(args, command, topics=None, datum=None):
+    """The live view of this command (None without --foxglove); BadInput if it cannot serve."""
+    import math
+
+    if not args.foxglove:
+        return None
+    if not 0 <= args.foxglove_port <= 65535:
+        raise BadInput(f"--foxglove-port {args.foxglove_port}: must be 0..65535")
+    if not (math.isfinite(args.foxglove_wait) and args.foxglove_wait >= 0):
+        raise BadInput(f"--foxglove-wait {args.foxglove_wait}: must be a finite number of seconds >= 0")
+    if not args.foxglove_hold >= 0:
+        raise BadInput(f"--foxglove-hold {args.foxglove_hold}: must be >= 0 seconds (or inf)")
+    from foa_bringup.live_view import LiveView, LiveViewError
+
+    try:
+        view = LiveView(args.foxglove_port, topics=topics, datum=datum, name=f"foa {command}")
+    except LiveViewError as exc:
+        raise BadInput(str(exc)) from None
+    print(f"foa {command}: live view on {view.url} (Foxglove: Open connection > Foxglove WebSocket; "
+          f"port {view.port})", flush=True)
+    if args.foxglove_wait > 0:
+        print(f"foa {command}: waiting up to {args.foxglove_wait:g} s for a Foxglove client", flush=True)
+        if not view.wait_for_client(args.foxglove_wait):
+            print(f"foa {command}: no client yet; starting anyway", flush=True)
+    return view
+
+
+def _end_view(view, args, rc) -> None:
+    """After the command's verdict: --foxglove-hold (not after Ctrl-C), then the server stops."""
+    if view is None:
+        return
+    try:
+        if view.failed:
+            print(f"live view: was disabled ({view.failed})", file=sys.stderr)
+        elif rc != 130:
+            view.hold(args.foxglove_hold, say=lambda text: print(text, flush=True))
+    finally:
+        view.close()
+
+
 def _params_file_values(path) -> dict:
     """The estimator's parameters in a ROS 2 params file ('/**' first, then 'estimator')."""
     import yaml
@@ -217,7 +271,7 @@ def _verdict(estimates: int, first_time: float, status_counts: dict) -> str:
 def cmd_replay(args) -> int:
     import pathlib
 
-    from foa_bringup.replay import ReplayInputError, ReplayError, ReplayStranger, play_at_rate, replay
+    from foa_bringup.replay import play_at_rate
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
@@ -238,12 +292,32 @@ def cmd_replay(args) -> int:
     out = pathlib.Path(args.out)
     if (out / "estimates").exists():
         raise BadInput(f"--out {out}: {out / 'estimates'} exists already: choose another folder")
+    view = _start_view(args, "replay", datum=parameters.get("datum", _estimator_default("datum")))
+    try:
+        rc = _replay_into(args, out, remaps, parameters, view)
+    except BaseException:
+        if view is not None:
+            view.close()
+        raise
+    _end_view(view, args, rc)
+    return rc
+
+
+def _estimator_default(name):
+    from foa_estimator.node import PARAMS
+
+    return next(p.default for p in PARAMS if p.name == name)
+
+
+def _replay_into(args, out, remaps, parameters, view) -> int:
+    from foa_bringup.replay import ReplayInputError, ReplayError, ReplayStranger, replay
+
     created = _make_out(out)
     lease = None
     try:
         lease = _domain_lease(args, "replay")
         result = replay(args.bag, out, remaps, progress=not args.no_progress, domain_id=lease.domain_id,
-                        parameters=parameters)
+                        parameters=parameters, live=view)
     except (ReplayStranger, ReplayInputError) as exc:
         _remove_created(out, created)
         raise BadInput(str(exc)) from None
@@ -292,8 +366,7 @@ def cmd_run(args) -> int:
     import datetime
     import pathlib
 
-    from foa_bringup.graph import RunError, StrangerError
-    from foa_bringup.runner import execute, summary_table
+    from foa_bringup import runconfig
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.chunk_size < 1024:
@@ -304,12 +377,34 @@ def cmd_run(args) -> int:
         f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}"))
     if (out / "bag").exists():
         raise BadInput(f"--out {out}: {out / 'bag'} exists already: choose another folder")
+    node_params = runconfig.node_parameters(cfg)
+    view = None
+    if args.foxglove:
+        from foa_bringup.live_view import run_topics
+
+        view = _start_view(args, "run", topics=run_topics(node_params),
+                           datum=node_params["estimator"].get("datum", _estimator_default("datum")))
+    try:
+        rc = _run_into(args, cfg, out, view)
+    except BaseException:
+        if view is not None:
+            view.close()
+        raise
+    _end_view(view, args, rc)
+    return rc
+
+
+def _run_into(args, cfg, out, view) -> int:
+    from foa_bringup.graph import RunError, StrangerError
+    from foa_bringup.runner import execute, summary_table
+
     created = _make_out(out)
     lease = None
     try:
         lease = _domain_lease(args, "run")
         summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
-                          figures=not args.no_figures, chunk_size=args.chunk_size, domain_id=lease.domain_id)
+                          figures=not args.no_figures, chunk_size=args.chunk_size, domain_id=lease.domain_id,
+                          live=view)
     except StrangerError as exc:
         if not exc.started:
             _remove_created(out, created)
@@ -545,6 +640,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     _add_domain_option(run)
+    _add_live_options(run)
     run.set_defaults(func=cmd_run)
 
     rep = sub.add_parser(
@@ -561,6 +657,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="ignore the estimator parameters a foa run bag carries (default: use them)")
     _add_ros_options(rep)
     _add_domain_option(rep)
+    _add_live_options(rep)
     rep.set_defaults(func=cmd_replay)
 
     met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")

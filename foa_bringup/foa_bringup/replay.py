@@ -160,11 +160,13 @@ def _check_guard(guard):
 
 
 def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None,
-           parameters=None) -> ReplayResult:
+           parameters=None, live=None) -> ReplayResult:
     """Replay `bag` into a fresh estimator_node; write out_dir/estimates (MCAP bag) and
     out_dir/estimates.csv. ros_args: the estimator's --ros-args (params files, -p, -r);
     parameters: {name: value} overrides of the estimator's parameters (checked by the caller).
-    domain_id: the DDS domain (default: a private one, leased for the replay)."""
+    domain_id: the DDS domain (default: a private one, leased for the replay).
+    live: a foa_bringup.live_view.LiveView shown, step by step, the bag's GPS, truth and
+    planned path and the estimates (it only observes: the output is the same without it)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -231,6 +233,7 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
             raise ReplayInputError(f"bag {bag} holds no messages on {sorted(inputs)}"
                               + (f" ({result.read_error})" if result.read_error else ""))
         steps = list(_split_steps(messages, foa_topic))
+        shown = _LiveFeed(live, bag, available, estimator, outputs) if live is not None else None
         iterator = steps
         if progress:
             from tqdm import tqdm
@@ -245,10 +248,14 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
             player.play_step(step, group, tick_ns)
             _spin_until(executor, lambda: player.step_done(step), timeout_s,
                         f"no acknowledgement of step {step} from the estimator", guard)
+            if shown is not None:
+                shown.inputs(group, tick_ns)
             for topic, (msgtype, cls) in outputs.items():
                 for raw in player.received[topic][written[topic]:]:
                     stamp = deserialize_message(raw, cls).header.stamp
                     writer.write_raw_ros(topic, msgtype, stamp.sec * 1_000_000_000 + stamp.nanosec, raw)
+                if shown is not None:
+                    shown.outputs(topic, msgtype, tick_ns, player.received[topic][written[topic]:])
                 written[topic] = len(player.received[topic])
         result.wall_time = time.perf_counter() - start
         result.sim_time = (messages[-1].log_time_ns - messages[0].log_time_ns) * 1e-9
@@ -274,6 +281,48 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         context.destroy()
         if lease is not None:
             lease.release()
+
+
+class _LiveFeed:
+    """What a replay shows in its live view: each step's GPS fixes and the bag's truth and
+    planned path up to the step's tick (in log-time order), then the step's estimates."""
+
+    EXTRA = ("auv_truth", "usv_truth", "planned_path")
+
+    def __init__(self, view, bag, available, estimator, outputs):
+        from foa_bringup.bags import typestore
+
+        self.view = view
+        self.store = typestore()
+        estimate_topic = next(iter(outputs))
+        gps = estimator.resolve_topic_name(estimator.params["gps_fix_topic"])
+        view.set_topics({"estimate": estimate_topic, "usv_gps": gps})
+        extra = {view.topics[role] for role in self.EXTRA} & set(available)
+        self.extra = []
+        if extra:
+            try:
+                for msg in read_messages(bag, topics=extra):
+                    self.extra.append(msg)
+            except BagReadError:
+                pass          # the view shows what could be read
+        self.extra.sort(key=lambda m: m.log_time_ns)
+        self.next_extra = 0
+
+    def _show(self, topic, msgtype, log_ns, raw):
+        if topic in self.view._role:
+            self.view.observe(topic, msgtype, log_ns, self.store.deserialize_cdr(raw, msgtype))
+
+    def inputs(self, group, tick_ns):
+        while self.next_extra < len(self.extra) and self.extra[self.next_extra].log_time_ns <= tick_ns:
+            msg = self.extra[self.next_extra]
+            self._show(msg.topic, msg.msgtype, msg.log_time_ns, msg.raw)
+            self.next_extra += 1
+        for msg in group:
+            self._show(msg.topic, msg.msgtype, msg.log_time_ns, msg.raw)
+
+    def outputs(self, topic, msgtype, tick_ns, raws):
+        for raw in raws:
+            self._show(topic, msgtype, tick_ns, raw)
 
 
 def write_csv(path, estimates):

@@ -32,7 +32,9 @@ class RunSummary:
 
 
 def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
-            chunk_size: int = 256 * 1024) -> RunSummary:
+            chunk_size: int = 256 * 1024, live=None) -> RunSummary:
+    """live: a foa_bringup.live_view.LiveView shown every recorded message (it only observes:
+    the bag is the same with or without it)."""
     from foa_bringup.bags import BagWriter
     from foa_bringup.graph import run_graph
 
@@ -49,7 +51,8 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
     writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
                        custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:
-        outcome = run_graph(cfg, writer=writer, processes=processes, progress=progress, domain_id=domain_id)
+        outcome = run_graph(cfg, writer=live.tee(writer) if live is not None else writer, processes=processes,
+                            progress=progress, domain_id=domain_id)
     finally:
         writer.close()
     run_tables = tables.from_messages(outcome.messages)
