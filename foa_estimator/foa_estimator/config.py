@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Optional, Tuple
 
 METHODS = ("iterated_ekf", "rolling_sequential_ekf", "ekf")
+MOTION_MODELS = ("cv", "imm")
 
 
 @dataclass(frozen=True)
@@ -62,10 +63,38 @@ class EstimatorConfig:
     prior_covariance: Optional[Tuple[float, ...]] = None  # diagonal (6,) of the prior
     min_variance: float = 1e-12
     model_delay: bool = True               # the ping was emitted l / c0 before its reception
+    # Motion model of the filter phase (foa_estimator.imm): "cv", one constant-velocity model
+    # with accel_noise_variance; "imm", an interacting multiple model of constant-velocity
+    # models with the process noises below (each FOA: mixing, per-model predict + depth + FOA
+    # update through the method's updater, model probabilities from the FOA likelihoods,
+    # moment-matched output). The initial batch fit keeps accel_noise_variance.
+    motion_model: str = "cv"
+    # sigma_u_a^2 of each model [m^2/s^4]: a leg under speed/heading control (1e-5: 3 mm/s^2),
+    # a manoeuvre (1e-2: 0.1 m/s^2 covers the centripetal v w of a survey AUV, 1.5-2 m/s at up
+    # to 0.05 rad/s).
+    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-2)
+    # Mean time the AUV stays in each model [s] (a continuous-time Markov chain: over an
+    # elapsed dt a model is kept with probability exp(-dt / sojourn), left to the others evenly;
+    # per second of elapsed time, so the ping interval and gaps need no assumption). 100 s / 40 s
+    # = stay 0.98 / 0.95 over a 2 s ping interval: survey legs last minutes, a 90 deg turn at
+    # 0.02-0.05 rad/s 30-80 s.
+    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0)
+    imm_model_names: Tuple[str, ...] = ("cv_steady", "cv_manoeuvre")
 
     def validate(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.motion_model not in MOTION_MODELS:
+            raise ValueError(f"motion_model must be one of {MOTION_MODELS}, got {self.motion_model!r}")
+        if self.motion_model == "imm":
+            m = len(self.imm_accel_noise_variances)
+            if m < 1 or len(self.imm_mean_sojourn) != m or len(self.imm_model_names) != m:
+                raise ValueError("imm_accel_noise_variances, imm_mean_sojourn and imm_model_names need one "
+                                 f"entry per model (got {m}, {len(self.imm_mean_sojourn)}, "
+                                 f"{len(self.imm_model_names)})")
+            if not all(q > 0 for q in self.imm_accel_noise_variances) or not all(
+                    t > 0 for t in self.imm_mean_sojourn):
+                raise ValueError("imm_accel_noise_variances and imm_mean_sojourn must be > 0")
         if self.window_size < 6:
             raise ValueError(f"window_size must be >= 6 (6 unknowns), got {self.window_size}")
         for name in ("sound_speed", "search_radius", "search_grid_step", "covariance_inflation",

@@ -31,7 +31,7 @@ from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
 from foa_common.qos import SENSOR_QOS, STATE_QOS
 from foa_estimator.association import GpsAssociator
-from foa_estimator.config import METHODS, EstimatorConfig
+from foa_estimator.config import METHODS, MOTION_MODELS, EstimatorConfig
 from foa_estimator.tracker import FoaTracker
 from foa_estimator.types import STATUS_LOST, STATUS_NAMES, DepthObservation, FoaObservation
 from foa_interfaces.msg import AuvStateEstimate, DepthReport, FoaMeasurement
@@ -71,6 +71,10 @@ PARAMS = (
     Param("estimate_topic", "/auv/estimate", "AuvStateEstimate output"),
     Param("odometry_topic", "/auv/estimate/odometry", "estimate as nav_msgs/Odometry"),
     Param("path_topic", "/auv/estimate/path", "estimate history as nav_msgs/Path"),
+    Param("motion_model", "cv", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model of constant-velocity models)", choices=MOTION_MODELS),
+    Param("imm_accel_noise_variances", [1e-5, 1e-2], "imm: acceleration noise variance of each model (a steady leg, a manoeuvre)", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1),
+    Param("imm_mean_sojourn", [100.0, 40.0], "imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt)", "s", low=0.0, high=1e6, low_exclusive=True, min_length=1),
+    Param("imm_model_names", ["cv_steady", "cv_manoeuvre"], "imm: name of each model (AuvStateEstimate.model_names, /diagnostics)", min_length=1),
 )
 
 
@@ -88,7 +92,11 @@ def config_from_params(p) -> EstimatorConfig:
                              search_grid_step=p["search_grid_step"],
                              tracking_max_position_std=p["tracking_max_position_std"],
                              max_position_std=p["max_position_std"], max_jump=p["max_jump"],
-                             max_hypotheses=p["max_hypotheses"], prior_mean=prior[0], prior_covariance=prior[1])
+                             max_hypotheses=p["max_hypotheses"], prior_mean=prior[0], prior_covariance=prior[1],
+                             motion_model=p["motion_model"],
+                             imm_accel_noise_variances=tuple(p["imm_accel_noise_variances"]),
+                             imm_mean_sojourn=tuple(p["imm_mean_sojourn"]),
+                             imm_model_names=tuple(p["imm_model_names"]))
     try:
         config.validate()
     except ValueError as exc:
@@ -216,6 +224,8 @@ class EstimatorNode(Node):
         msg.hypotheses = int(estimate.hypotheses)
         msg.dominant_weight = float(estimate.dominant_weight)
         msg.track_id = int(estimate.track_id)
+        names, probabilities = self.tracker.model_probabilities()
+        msg.model_names, msg.model_probabilities = list(names), [float(v) for v in probabilities]
         self._estimate_pub.publish(msg)
         self.last_estimate = msg
         self.estimates_published += 1
@@ -263,6 +273,8 @@ class EstimatorNode(Node):
         values = [KeyValue(key="estimates_published", value=str(self.estimates_published))]
         interval = self.tracker.ping_interval()
         values.append(KeyValue(key="ping_interval_s", value="unknown" if interval is None else f"{interval:.3f}"))
+        values += [KeyValue(key=f"model_probability.{name}", value=f"{prob:.4f}")
+                   for name, prob in zip(*self.tracker.model_probabilities())]
         values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.all_counters().items())]
         status.values = values
         array = DiagnosticArray()

@@ -34,6 +34,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 from scipy.stats import chi2
 
+from foa_estimator import imm
 from foa_estimator.config import EstimatorConfig
 from foa_estimator.initiator import FoaInitiator
 from foa_estimator.types import (STATUS_DEGRADED, STATUS_INITIALIZING, STATUS_LOST, STATUS_TRACKING,
@@ -311,14 +312,39 @@ class FoaTracker:
     def _step_hypothesis(self, h: GaussianHypothesis, obs: FoaObservation, state: TrackState):
         """One mode through one FOA: predict (constant velocity), the depth reports since the
         last FOA, the FOA update; its weight grows by the FOA's log-likelihood.
-        Returns (new mode, UpdateOutcome, depth reports used)."""
+        Returns (new mode, UpdateOutcome, depth reports used).
+        With motion_model "imm" the mode is an IMM of constant-velocity models (foa_estimator.imm):
+        mixing, each model's predict + depth + FOA update through the same updater, model
+        probabilities, moment-matched output; the weight grows by log sum_j c_j L_j."""
         cfg = self.config
+        if cfg.motion_model == "imm":
+            def depth(x, P, count):
+                before = self.counters["depth_gated_outlier"]
+                result = self._depth_updates(x, P, state.depth_cursor, obs.time)
+                if not count:
+                    self.counters["depth_gated_outlier"] = before
+                return result
+
+            return imm.step(imm.motion(cfg), h, obs.time - state.time, depth,
+                            lambda x, P: self.updater.update(x, P, obs, self.window, obs.time),
+                            cfg.consistency_window, cfg.min_variance)
         x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
         P = compiled.make_pd(P, cfg.min_variance)
         x, P, used_depth = self._depth_updates(x, P, state.depth_cursor, obs.time)
         outcome = self.updater.update(x, P, obs, self.window, obs.time)
         nis = (h.nis + (outcome.nis,))[-cfg.consistency_window:] if outcome.accepted else h.nis
         return GaussianHypothesis(outcome.x, outcome.P, h.log_weight + outcome.log_likelihood, nis), outcome, used_depth
+
+    def model_probabilities(self):
+        """(names, probabilities) of the published (dominant) mode's motion models: ("cv",), (1.0,)
+        for the single model; the IMM's start probabilities while its models have not yet
+        seen an FOA (batch phase); ((), ()) without a track."""
+        if not self.state.hypotheses:
+            return (), ()
+        mot = imm.motion(self.config)
+        h = max(self.state.hypotheses, key=lambda k: k.log_weight)
+        probabilities = h.model_probabilities if len(h.model_probabilities) == mot.size else mot.initial
+        return mot.names, tuple(float(p) for p in probabilities)
 
     def _depth_updates(self, x, P, cursor, now):
         used = 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -47,6 +48,14 @@ class GaussianHypothesis:
     P: np.ndarray
     log_weight: float = 0.0
     nis: tuple = ()                # recent NIS values of this mode (consistency monitor)
+    # Motion models of this mode (motion_model "imm", foa_estimator.imm): each model's mean
+    # (M, 6) and covariance (M, 6, 6), the model probabilities (M,), and the (x, P) objects
+    # they were combined into (a mode whose x or P was changed since, e.g. widened or merged,
+    # re-seeds its models from it). Empty for the single constant-velocity model.
+    model_means: Optional[np.ndarray] = None
+    model_covariances: Optional[np.ndarray] = None
+    model_probabilities: tuple = ()
+    model_anchor: tuple = ()
 
     def __post_init__(self):
         if np.shape(self.x) != (6,) or np.shape(self.P) != (6, 6):

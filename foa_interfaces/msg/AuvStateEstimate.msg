@@ -41,3 +41,11 @@ float64 normalized_innovation_squared  # NIS of the newest FOA innovation [-]; N
 uint32 hypotheses               # modes carried (1: unambiguous)
 float64 dominant_weight         # normalised likelihood weight of the published mode [0, 1]
 uint32 track_id                 # increments at every (re-)initialisation
+
+# Motion models (parameter motion_model): the names of the models of the published mode and
+# their probabilities, in the same order, summing to 1. motion_model "cv": ["cv"], [1.0];
+# "imm" (interacting multiple model, e.g. ["cv_steady", "cv_manoeuvre"]): the probability of
+# each model after this FOA (its start probabilities while the track is still initialising).
+# Both empty when the estimate carries no track (status LOST after the track was dropped).
+string[] model_names
+float64[] model_probabilities

@@ -1,0 +1,212 @@
+"""Interacting multiple model (IMM) motion of one track mode (motion_model "imm").
+
+Bar-Shalom, Li, Kirubarajan, *Estimation with Applications to Tracking and Navigation*,
+ch. 11.6 (the recursion FilterPy's IMMEstimator implements; here on the estimator's roles: the
+models are predictors, the FOA update is the configured updater, unchanged). Per FOA, for a
+mode carrying model means x_i, covariances P_i and probabilities mu_i:
+
+1. transition over the elapsed time dt (never a ping interval): model i is kept with
+   probability exp(-|dt| / sojourn_i) and left to each other model evenly (a continuous-time
+   Markov chain, one switch per interval at most);
+2. mixing: c_j = sum_i pi_ij mu_i, mu_i|j = pi_ij mu_i / c_j, x0_j = sum_i mu_i|j x_i,
+   P0_j = sum_i mu_i|j (P_i + (x_i - x0_j)(x_i - x0_j)');
+3. each model: constant-velocity prediction with its own acceleration noise, the depth
+   reports, the FOA through the updater (iterated EKF, EKF or the rolling sequential EKF:
+   whatever the track uses), each model's likelihood L_j from its NIS and S;
+4. mu_j ∝ c_j L_j when any model accepted the FOA (a gated FOA leaves mu = c and the model
+   states predicted, not updated); the mode's log weight grows by log sum_j c_j L_j, the
+   likelihood of the FOA under the mixture (with one model: exactly the plain filter's);
+5. output: the moment-matched mean and covariance of the models.
+
+Why no coordinated-turn model: the 6-state layout has no turn rate, and a turn rate
+estimated from a mode's velocity history lags the turn by the same pings the manoeuvre model
+needs to take over; the centripetal acceleration of a survey AUV (v w = 1.5 m/s x 0.02 rad/s
+= 0.03 m/s^2, 2 m/s x 0.05 rad/s = 0.1 m/s^2) is within 1-3 sigma of the 1e-2 m^2/s^4
+manoeuvre model, and a third model is a third iterated update per FOA (beyond the 2x cost
+budget of issue 13).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from foa_estimator.types import GaussianHypothesis
+from foa_estimator.updaters import ACCEPTED, GATED, UNDEFINED, UpdateOutcome
+from foa_model import compiled
+
+
+@dataclass(frozen=True)
+class ImmMotion:
+    names: tuple
+    accel_variances: np.ndarray   # (M,) on every axis [m^2/s^4]
+    sojourn: np.ndarray           # (M,) mean time in each model [s]
+    initial: np.ndarray           # (M,) start probabilities: the chain's stationary ones (∝ sojourn)
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+
+_MOTIONS: dict = {}
+
+
+def motion(config) -> ImmMotion:
+    """The motion models of a config (cached per config object: configs are frozen)."""
+    entry = _MOTIONS.get(id(config))
+    if entry is None or entry[0] is not config:
+        if len(_MOTIONS) > 64:
+            _MOTIONS.clear()
+        entry = _MOTIONS[id(config)] = (config, _motion(config))
+    return entry[1]
+
+
+def _motion(config) -> ImmMotion:
+    if config.motion_model != "imm":
+        return ImmMotion(("cv",), np.array([config.accel_noise_variance]), np.array([math.inf]), np.ones(1))
+    sojourn = np.array(config.imm_mean_sojourn, dtype=float)
+    return ImmMotion(tuple(config.imm_model_names), np.array(config.imm_accel_noise_variances, dtype=float),
+                     sojourn, sojourn / sojourn.sum())
+
+
+@njit(cache=True)
+def transition(dt, sojourn):
+    """pi[i, j]: probability of model j at this FOA given model i at the last (rows sum to 1)."""
+    m = sojourn.shape[0]
+    pi = np.empty((m, m))
+    for i in range(m):
+        stay = 1.0 if m == 1 else math.exp(-abs(dt) / sojourn[i])
+        for j in range(m):
+            pi[i, j] = stay if i == j else (1.0 - stay) / (m - 1)
+    return pi
+
+
+@njit(cache=True)
+def mix_predict(means, covs, mu, sojourn, dt, accel_variances, floor):
+    """Steps 1-3a: (c (M,), each model's mixed and predicted mean (M, 6) and covariance (M, 6, 6))."""
+    m = means.shape[0]
+    pi = transition(dt, sojourn)
+    c = np.zeros(m)
+    for j in range(m):
+        for i in range(m):
+            c[j] += pi[i, j] * mu[i]
+    xs = np.empty((m, 6))
+    Ps = np.empty((m, 6, 6))
+    w = np.empty(m)
+    for j in range(m):
+        if c[j] > 0.0:
+            for i in range(m):
+                w[i] = pi[i, j] * mu[i] / c[j]
+        else:
+            for i in range(m):
+                w[i] = 1.0 if i == j else 0.0
+        x0, P0 = combine(means, covs, w)
+        x, P = compiled.cv_predict(x0, P0, dt, accel_variances[j])
+        xs[j] = x
+        Ps[j] = compiled.make_pd(P, floor)
+    return c, xs, Ps
+
+
+@njit(cache=True)
+def combine(xs, Ps, w):
+    """Step 5 (and the mixing of step 2): the mean and covariance of sum_j w_j N(xs[j], Ps[j])."""
+    m = xs.shape[0]
+    x = np.zeros(6)
+    for j in range(m):
+        for r in range(6):
+            x[r] += w[j] * xs[j, r]
+    P = np.zeros((6, 6))
+    d = np.empty(6)
+    for j in range(m):
+        if w[j] == 0.0:
+            continue
+        for r in range(6):
+            d[r] = xs[j, r] - x[r]
+        for r in range(6):
+            for k in range(r, 6):
+                P[r, k] += w[j] * (Ps[j, r, k] + d[r] * d[k])
+    for r in range(6):
+        for k in range(r + 1, 6):
+            P[k, r] = P[r, k]
+    return x, P
+
+
+@njit(cache=True)
+def finish(c, log_likelihoods, any_accepted, xs, Ps):
+    """Steps 4-5: (probabilities, log sum_j c_j L_j, combined mean, covariance)."""
+    m = c.shape[0]
+    a = np.empty(m)
+    for j in range(m):
+        a[j] = math.log(max(c[j], 1e-300)) + log_likelihoods[j]
+    top = a.max()
+    e = np.empty(m)
+    total = 0.0
+    for j in range(m):
+        e[j] = math.exp(a[j] - top)
+        total += e[j]
+    mu = e / total if any_accepted else c.copy()
+    x, P = combine(xs, Ps, mu)
+    return mu, top + math.log(total), x, P
+
+
+def _models_of(h: GaussianHypothesis, mot: ImmMotion):
+    """(means, covariances, probabilities) of the mode's models; a mode that has none, or whose
+    x or P changed since its models were combined (widened, merged, a new fit), re-seeds every
+    model from its own (x, P), keeping the probabilities it had."""
+    m = mot.size
+    anchored = (h.model_means is not None and len(h.model_anchor) == 2 and len(h.model_probabilities) == m
+                and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P)
+    if anchored:
+        return h.model_means, h.model_covariances, np.asarray(h.model_probabilities, dtype=float)
+    mu = np.asarray(h.model_probabilities, dtype=float) if len(h.model_probabilities) == m else mot.initial
+    return np.repeat(h.x[None, :], m, axis=0), np.repeat(h.P[None, :, :], m, axis=0), mu
+
+
+def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_window: int, floor: float):
+    """One mode through one FOA. depth(x, P, count) -> (x, P, reports used) applies the depth
+    reports (count: whether its gated reports are counted, once per mode); update(x, P) ->
+    UpdateOutcome is the track's updater on this FOA. Returns (new mode, the mode's
+    UpdateOutcome, depth reports used)."""
+    means, covs, mu = _models_of(h, mot)
+    c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, floor)
+    m = mot.size
+    lead = int(np.argmax(c))
+    outcomes, used, undefined, accepted = [], 0, False, False
+    new_means, new_covs = np.empty((m, 6)), np.empty((m, 6, 6))
+    lls = np.empty(m)
+    for j in range(m):
+        x, P, n = depth(xs[j], Ps[j], j == lead)
+        if j == lead:
+            used = n
+        o = update(x, P)
+        outcomes.append(o)
+        undefined |= o.outcome == UNDEFINED
+        accepted |= o.outcome == ACCEPTED
+        # (an undefined or gated FOA leaves the model predicted: o.x, o.P are x, P)
+        new_means[j], new_covs[j], lls[j] = o.x, o.P, o.log_likelihood
+    if undefined:
+        # The model is undefined at some model's prior (a degenerate geometry): no information
+        # from this FOA for any model.
+        for j in range(m):
+            if outcomes[j].outcome != UNDEFINED:
+                new_means[j], new_covs[j] = depth(xs[j], Ps[j], False)[:2]
+        new_mu, log_lambda, x, P = finish(c, np.zeros(m), False, new_means, new_covs)
+        log_lambda, nis, code = 0.0, math.nan, UNDEFINED
+    else:
+        new_mu, log_lambda, x, P = finish(c, lls, accepted, new_means, new_covs)
+        if accepted:
+            # The NIS the consistency monitor sees: the most probable accepting model's after
+            # this FOA (a manoeuvre the manoeuvre model explains is not an inconsistent track).
+            best = max((j for j in range(m) if outcomes[j].accepted), key=lambda j: new_mu[j])
+            nis, code = outcomes[best].nis, ACCEPTED
+        else:
+            nis, code = outcomes[lead].nis, GATED
+    if m == 1:
+        x, P = new_means[0], new_covs[0]
+    history = (h.nis + (nis,))[-nis_window:] if code == ACCEPTED else h.nis
+    new = GaussianHypothesis(x, P, h.log_weight + log_lambda, history, new_means, new_covs, tuple(new_mu.tolist()),
+                             (x, P))
+    return new, UpdateOutcome(x, P, nis, log_lambda, code), used

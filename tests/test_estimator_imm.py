@@ -1,0 +1,183 @@
+"""The interacting multiple model (motion_model "imm", foa_estimator.imm): equal to the plain
+filter with one model, valid probabilities under gated FOAs, switching through a coordinated
+turn, and the model probabilities in the published AuvStateEstimate and on /diagnostics.
+
+Seeded, each test a few seconds. The turn truth: tests/scenario.py with auv_turn (a
+coordinated turn, auv_sim TurnProfile), an AUV at 2 m/s turning at 0.03 rad/s (centripetal
+0.06 m/s^2), the USV orbiting it at 80 m, FOA/sound-speed/GPS noise as in the consistency test.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from foa_estimator import EstimatorConfig, FoaTracker
+from foa_estimator import imm
+from foa_estimator.types import GaussianHypothesis
+from foa_estimator.updaters import GATED, UpdateOutcome
+from scenario import Scenario, feed
+
+T0 = 3.0
+PRE = 150.0          # straight before the turn [s] (the batch phase ends by ping ~25)
+RATE = 0.03          # turn rate [rad/s]
+SWITCH_PINGS = 6     # the manoeuvre model takes over (> 0.5) within this many pings of the turn's start
+BACK_PINGS = 10      # ... and the steady model (> 0.5) within this many pings of its end
+
+
+def _turn_case(degrees, seed=0):
+    duration = math.radians(degrees) / RATE
+    steps = int((PRE + duration + 90.0) / T0)
+    scenario = Scenario(steps=steps, seed=seed, auv_turn=((PRE, 0.0), (duration, RATE), (1e6, 0.0)), foa_noise=True,
+                        sound_speed_std=1.0, gps_position_std=0.5, gps_velocity_std=0.02, auv_accel_variance=1e-6,
+                        depth_loss=0.2, usv_pattern="orbit")
+    foas, depths, truth = scenario.run()
+    return foas, depths, truth, PRE / T0, (PRE + duration) / T0
+
+
+def _run(config, foas, depths):
+    tracker = FoaTracker(config)
+    rows = []
+    for k, foa in enumerate(foas):
+        for d in depths:
+            if foa.time - T0 < d.time <= foa.time and d.sequence == foa.sequence:
+                tracker.add_depth(d)
+        estimate = tracker.add_foa(foa)
+        rows.append((estimate, tracker.model_probabilities(), tracker.state.batch))
+    return tracker, rows
+
+
+@pytest.mark.parametrize("degrees", [90, 180])
+def test_turn_switches_to_the_manoeuvre_model_and_back(degrees):
+    foas, depths, truth, start, end = _turn_case(degrees)
+    _, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), foas, depths)
+    manoeuvre = {k: probs[1] for k, (e, (names, probs), batch) in enumerate(rows)
+                 if e is not None and not batch and len(probs) == 2}
+    assert all(abs(sum(p for p in rows[k][1][1]) - 1.0) < 1e-9 for k in manoeuvre)
+    straight = [manoeuvre[k] for k in manoeuvre if k < start - 2]
+    assert straight and np.median(straight) < 0.1, f"steady leg: manoeuvre probability {np.median(straight):.2f}"
+    onset = [k for k in manoeuvre if start <= k <= start + SWITCH_PINGS and manoeuvre[k] > 0.5]
+    assert onset, (f"no switch to the manoeuvre model within {SWITCH_PINGS} pings of the turn at ping {start:.0f}: "
+                   f"{[round(manoeuvre.get(k, -1), 2) for k in range(int(start), int(start) + SWITCH_PINGS + 1)]}")
+    back = [k for k in manoeuvre if end <= k <= end + BACK_PINGS and manoeuvre[k] < 0.5]
+    assert back, f"no switch back to the steady model within {BACK_PINGS} pings of the turn's end at ping {end:.0f}"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13 open: with FOA alone the per-ping likelihood favours the steady "
+                   "model (smaller S) while the turn's error grows across the line of sight, where one FOA does "
+                   "not see it; the IMM's covariance does not cover the error through a 0.03 rad/s turn "
+                   "(a constant-velocity filter with 1e-2 m^2/s^4 does, at a larger RMSE)")
+@pytest.mark.parametrize("degrees", [90, 180])
+def test_turn_error_inside_3_sigma_throughout(degrees):
+    foas, depths, truth, start, end = _turn_case(degrees)
+    _, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), foas, depths)
+    limit = chi2.ppf(0.9973, 3)
+    worst = 0.0
+    for k, (e, _, batch) in enumerate(rows):
+        if e is None or e.x is None or batch:
+            continue
+        err = e.x[:3] - truth[k][:3]
+        worst = max(worst, float(err @ np.linalg.solve(e.P[:3, :3], err)))
+    assert worst <= limit, f"position NEES reached {worst:.1f} (3-sigma: {limit:.1f})"
+
+
+def test_imm_with_one_model_is_the_plain_filter_exactly():
+    foas, depths, _ = Scenario(steps=70, seed=3, foa_noise=True, sound_speed_std=1.0, gps_position_std=0.5,
+                               gps_velocity_std=0.02, auv_accel_variance=1e-6, depth_loss=0.2,
+                               usv_pattern="zigzag").run()
+    for method in ("iterated_ekf", "ekf", "rolling_sequential_ekf"):
+        plain = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0))
+        single = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
+                                            motion_model="imm", imm_accel_noise_variances=(2e-5,),
+                                            imm_mean_sojourn=(100.0,), imm_model_names=("cv",)))
+        a, b = feed(plain, foas, depths), feed(single, foas, depths)
+        assert sum(e is not None for e in a) > 50
+        for ea, eb in zip(a, b):
+            assert (ea is None) == (eb is None)
+            if ea is None:
+                continue
+            assert (ea.status, ea.reason, ea.accepted, ea.hypotheses) == (eb.status, eb.reason, eb.accepted, eb.hypotheses)
+            assert np.array_equal(ea.x, eb.x) and np.array_equal(ea.P, eb.P), method
+            assert ea.nis == eb.nis or (math.isnan(ea.nis) and math.isnan(eb.nis))
+        assert [h.log_weight for h in plain.state.hypotheses] == [h.log_weight for h in single.state.hypotheses]
+        assert single.model_probabilities() == (("cv",), (1.0,))
+
+
+def test_probabilities_valid_and_nan_free_under_gated_foas():
+    foas, depths, _ = Scenario(steps=90, seed=1, foa_noise=True, sound_speed_std=1.0, gps_position_std=0.5,
+                               gps_velocity_std=0.02, depth_loss=0.2, usv_pattern="zigzag").run()
+    # Every 7th FOA from ping 40 on is 30 Hz off (tens of sigma for every model): gated.
+    bad = [f if k < 40 or k % 7 else dataclasses.replace(f, frequency=f.frequency + 30.0)
+           for k, f in enumerate(foas)]
+    tracker, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), bad, depths)
+    assert tracker.counters["foa_gated_outlier"] >= 5
+    seen = 0
+    for e, (names, probs), _ in rows:
+        if e is None or e.x is None:
+            continue
+        seen += 1
+        assert np.all(np.isfinite(e.x)) and np.all(np.isfinite(e.P))
+        assert names == ("cv_steady", "cv_manoeuvre") and len(probs) == 2
+        assert all(0.0 <= p <= 1.0 for p in probs) and abs(sum(probs) - 1.0) < 1e-9
+    assert seen > 60
+    for h in tracker.state.hypotheses:
+        assert np.all(np.isfinite(h.model_means)) and np.all(np.isfinite(h.model_covariances))
+
+
+def test_gated_foa_predicts_the_models_and_keeps_the_predicted_probabilities():
+    cfg = EstimatorConfig(motion_model="imm")
+    mot = imm.motion(cfg)
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(6, 6))
+    h = GaussianHypothesis(np.array([10.0, 20.0, -50.0, 1.0, 0.5, 0.0]), A @ A.T + np.eye(6), -3.0)
+    first, _, _ = imm.step(mot, h, 2.0, lambda x, P, count: (x, P, 0),
+                           lambda x, P: UpdateOutcome(x, P, 99.0, -12.0, GATED), 20, 1e-12)
+    c, xs, Ps = imm.mix_predict(np.repeat(h.x[None], 2, 0), np.repeat(h.P[None], 2, 0), mot.initial, mot.sojourn,
+                                2.0, mot.accel_variances, 1e-12)
+    assert np.allclose(first.model_probabilities, c) and np.allclose(first.model_means, xs)
+    assert np.allclose(first.model_covariances, Ps)
+    assert first.nis == () and first.log_weight == pytest.approx(-15.0)    # log sum_j c_j L_j, L_j = e^-12
+    # The transition is per second of elapsed time: two 1 s steps = one 2 s step (no FOA between).
+    assert np.allclose(imm.transition(1.0, mot.sojourn) @ imm.transition(1.0, mot.sojourn),
+                       imm.transition(2.0, mot.sojourn), atol=2e-3)
+    assert np.allclose(imm.transition(3.0, mot.sojourn).sum(axis=1), 1.0)
+
+
+def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_context, tmp_path):
+    import foreign_bags as fb
+    from foa_bringup.direct_replay import replay_direct
+
+    scenario = fb.ForeignScenario(geometry="weave", seed=0, n_pings=120)
+    data = fb.generate(scenario)
+    fb.write_bag(tmp_path / "bag", data)
+    result = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum), "motion_model": "imm"},
+                           context=ros_context)
+    good = [m for m in result.estimates if m.status != m.STATUS_LOST]
+    assert len(good) > 50
+    for msg in good:
+        assert list(msg.model_names) == ["cv_steady", "cv_manoeuvre"]
+        assert len(msg.model_probabilities) == 2 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
+    assert any(abs(m.model_probabilities[0] - good[0].model_probabilities[0]) > 1e-3 for m in good)
+    plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum)}, context=ros_context)
+    assert all(list(m.model_names) == ["cv"] and list(m.model_probabilities) == [1.0]
+               for m in plain.estimates if m.status != m.STATUS_LOST)
+
+    from foa_common.lockstep import DirectBus
+    from foa_estimator.node import EstimatorNode
+    from rclpy.parameter import Parameter
+
+    node = EstimatorNode(bus=DirectBus(), context=ros_context,
+                         parameter_overrides=[Parameter("motion_model", value="imm")])
+    try:
+        foas, depths, _ = Scenario(steps=40, seed=0).run()
+        feed(node.tracker, foas, depths)
+        sent = []
+        node._diag_pub = type("Capture", (), {"publish": lambda self, msg: sent.append(msg)})()
+        node.publish_diagnostics()
+        values = {kv.key: kv.value for kv in sent[0].status[0].values}
+        probs = [float(values[f"model_probability.{name}"]) for name in ("cv_steady", "cv_manoeuvre")]
+        assert abs(sum(probs) - 1.0) < 1e-3
+    finally:
+        node.destroy_node()
