@@ -199,3 +199,30 @@ def test_layout_file_shows_the_served_channels():
     named = json.dumps(panels)
     for topic in ("/foa/auv/estimate/status", "/foa/usv/gps"):
         assert topic in named
+
+
+def test_usv_from_gps_without_truth_and_unknown_covariance():
+    """A bag without USV truth (e.g. a vehicle's): the USV is the GPS fix in enu (the datum's
+    origin here); an estimate whose covariance is unknown (-1) gives a status, no ellipse."""
+    from sensor_msgs.msg import NavSatFix
+
+    from foa_bringup.live_view import LiveView
+    from foa_interfaces.msg import AuvStateEstimate
+
+    view = LiveView(0, datum=[36.8, -121.9, 0.0])
+    try:
+        fix = NavSatFix()
+        fix.header.stamp.sec = 3
+        fix.latitude, fix.longitude, fix.altitude = 36.8, -121.9, 0.0
+        fix.status.status = fix.status.STATUS_FIX      # (a NavSatFix() says STATUS_UNKNOWN: no enu point then)
+        view.observe("/usv/gps/fix", "sensor_msgs/msg/NavSatFix", 3_000_000_000, fix)
+        estimate = AuvStateEstimate()
+        estimate.header.stamp.sec = 3
+        estimate.covariance[0] = -1.0
+        view.observe("/auv/estimate", "foa_interfaces/msg/AuvStateEstimate", 3_000_000_000, estimate)
+        assert view.failed == ""
+        assert {"/foa/usv", "/foa/usv/gps", "/foa/auv/estimate/status"} <= set(view._last)
+        assert "/foa/auv/estimate/ellipse" not in view._last and "/foa/auv/estimate" not in view._last
+        np.testing.assert_allclose(view._tracks["usv"][-1], [0.0, 0.0, 0.0], atol=1e-6)
+    finally:
+        view.close()
