@@ -1,32 +1,106 @@
-"""Estimator core timings and the NEES of both methods.
+"""Estimator benchmark: accuracy on foreign bags, per-FOA cost against FilterPy, consistency.
 
-Prints: the median wall time of one FOA update at N = 8 for each method (issue target: at most
-1 ms), the median time of one initialisation attempt (target: at most 0.5 s), and the average
-NEES of both methods over --runs seeds (consistent: 6 for the 6-dof state), with the 95 %
-chi-square interval. Baseline for the timings: the issue's budgets. Inputs are synthetic,
-from the simulators' cores (tests/scenario.py), orbiting USV, noise as in
-tests/test_estimator_consistency.py. Run with the workspace sourced.
+Prints, in one run:
+1. per foreign geometry (tests/foreign_bags.py, an independent generator; replayed with the
+   defaults and the datum only, through estimator_node on a DirectBus): the ping of the first
+   estimate, the first ping whose window of N FOAs is observable at the truth (window Fisher
+   information full rank), their difference (target <= 20 pings), the second-half position
+   RMSE over the posterior CRLB (target <= 1.5), the fraction of second-half estimates whose
+   covariance covers the truth (3-dof, 99.7 %);
+2. the median time of `FoaTracker.add_foa` in steady state per method, and of FilterPy's
+   `ExtendedKalmanFilter.update` on the same 6-state FOA problem (same measurement function
+   and Jacobian, compiled; FilterPy is a benchmark-only dependency, pinned), with the ratio
+   (target: the iterated EKF <= 0.15 ms);
+3. the average NEES of each method over --runs seeds of the simulator-core scenario (6-dof,
+   with the 95 % chi-square interval).
+Run with the workspace sourced: `python benchmarks/bench_estimator.py [--runs 50] [--seeds 3]`.
 """
 
 import argparse
+import math
 import pathlib
 import statistics
 import sys
+import tempfile
 import time
 
 import numpy as np
 from scipy.stats import chi2
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests"))
+import foreign_bags as fb  # noqa: E402
 from scenario import Scenario, feed  # noqa: E402
 
-from foa_estimator.estimator import METHODS, EstimatorConfig, FoaTracker  # noqa: E402
+from foa_estimator import METHODS, EstimatorConfig, FoaTracker  # noqa: E402
+from foa_model import compiled  # noqa: E402
+from foa_model import measurement_model as model  # noqa: E402
 
 NOISE = dict(foa_noise=True, sound_speed_std=1.0, gps_position_std=0.5, gps_velocity_std=0.02,
              auv_accel_variance=1e-6, depth_std=0.1, depth_loss=0.2)
+FOREIGN = {
+    "circle": ("circle", {}),
+    "weave": ("weave", {}),
+    "weave_ahead": ("weave_ahead", {}),
+    "T0_1s": ("weave", {"ping_period": 1.0, "n_pings": 600}),
+    "T0_3s": ("circle", {"ping_period": 3.0, "n_pings": 300}),
+    "f0_9kHz": ("weave_ahead", {"carrier_frequency": 9000.0}),
+    "northern_datum_15kHz": ("circle", {"carrier_frequency": 15000.0, "datum": (64.1, -21.9, 30.0)}),
+    "diving": ("weave", {"dive_rate": 0.2, "start_depth": 40.0}),
+}
 
 
-def update_times(method, steps=120):
+def first_observable_ping(data, window):
+    """First ping whose last `window` FOAs give a full-rank, well-conditioned window FIM at
+    the truth (the estimator's own model, the truth's effective variances)."""
+    t = data.truth
+    bound = fb.pcrlb(data)
+    f0 = data.scenario.carrier_frequency
+    for k in range(window - 1, len(t.t_recv)):
+        idx = np.arange(k - window + 1, k + 1)
+        x_now = np.concatenate([t.auv_pos_recv[k], t.auv_vel_recv[k]])
+        dt = t.t_recv[idx] - t.t_recv[k]
+        try:
+            info = model.fisher_information(x_now, dt, t.usv_pos_recv[idx], t.usv_vel_recv[idx], f0,
+                                            data.scenario.sound_speed, bound.foa_variance[idx])
+        except model.MeasurementModelError:
+            continue
+        info[2, 2] += 1.0 / data.scenario.depth_std ** 2
+        if model.crlb(info).observable:
+            return k
+    return None
+
+
+def foreign_accuracy(seeds, context):
+    from foa_bringup.direct_replay import replay_direct
+    from test_estimator_foreign import COVER_3DOF, _nees, _scored
+
+    print("foreign bags (defaults + datum), seeds", list(seeds))
+    print(f"{'geometry':22s} {'first est':>9s} {'observable':>10s} {'delay':>6s} {'RMSE/PCRLB':>10s} {'covered':>8s}")
+    ratios = []
+    for name, (geometry, extra) in FOREIGN.items():
+        for seed in seeds:
+            data = fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, **extra))
+            with tempfile.TemporaryDirectory() as tmp:
+                bag = pathlib.Path(tmp) / "bag"
+                fb.write_bag(bag, data)
+                result = replay_direct(bag, {"datum": list(data.scenario.datum)}, context=context)
+            rows = _scored(result.estimates, data)
+            n = data.scenario.n_pings
+            second = [r for r in rows if r[0] >= n // 2 and r[1] != 3]
+            bound = fb.pcrlb(data)
+            rmse = math.sqrt(np.mean([r[2] @ r[2] for r in second]))
+            pcrlb = math.sqrt(np.mean([bound.position_std[r[0]] ** 2 for r in second]))
+            covered = np.mean([_nees(r) <= COVER_3DOF for r in second])
+            first = rows[0][0] if rows else None
+            obs = first_observable_ping(data, 8)
+            delay = None if first is None or obs is None else first - obs
+            ratios.append(rmse / pcrlb)
+            print(f"{name + ' #' + str(seed):22s} {first!s:>9s} {obs!s:>10s} {delay!s:>6s} {rmse / pcrlb:10.2f} "
+                  f"{covered:8.2f}")
+    print(f"RMSE/PCRLB over all: median {statistics.median(ratios):.2f}, max {max(ratios):.2f} (target <= 1.5)")
+
+
+def update_times(method, steps=200):
     foas, depths, _ = Scenario(steps=steps, seed=1, usv_pattern="orbit", **NOISE).run()
     tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6))
     times = []
@@ -34,63 +108,94 @@ def update_times(method, steps=120):
         for d in depths:
             if d.sequence == foa.sequence:
                 tracker.add_depth(d)
-        initialised = tracker.state.initialised
+        steady = tracker.state.initialised and not tracker.state.batch
         start = time.perf_counter()
         tracker.add_foa(foa)
-        if initialised:
+        if steady:
             times.append(time.perf_counter() - start)
-    return times
+    return times, foas, tracker
 
 
-def init_times(repeats=10):
+def filterpy_times(foas):
+    """FilterPy's ExtendedKalmanFilter predict-free update on the same FOA problem: the same
+    compiled measurement function and Jacobian, the same variance."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    ekf = ExtendedKalmanFilter(dim_x=6, dim_z=1)
+    first = foas[0]
+    ekf.x = np.array([40.0, 80.0, -100.0, 1.6, 1.2, 0.0]) + 1.0
+    ekf.P = np.eye(6) * 4.0
+    h = np.empty(6)
     times = []
-    for seed in range(repeats):
-        foas, depths, _ = Scenario(steps=12, seed=seed, usv_pattern="orbit", **NOISE).run()
-        tracker = FoaTracker(EstimatorConfig(accel_noise_variance=1e-6))
+    for o in foas[1:]:
+        def hx(x, o=o):
+            status, g, _ = compiled.foa_measurement(x, 0.0, o.usv_position, o.usv_velocity, o.carrier_frequency,
+                                                    1500.0, True, o.variance, o.usv_velocity_cov,
+                                                    o.usv_position_cov, 1.0, -100.0, 2.0, 1.0, 1e-12, h)
+            return np.array([g])
+
+        def jac(x, o=o):
+            compiled.foa_measurement(x, 0.0, o.usv_position, o.usv_velocity, o.carrier_frequency, 1500.0, True,
+                                     o.variance, o.usv_velocity_cov, o.usv_position_cov, 1.0, -100.0, 2.0, 1.0,
+                                     1e-12, h)
+            return h.reshape(1, 6).copy()
+
+        _, _, R = compiled.foa_measurement(ekf.x, 0.0, o.usv_position, o.usv_velocity, o.carrier_frequency, 1500.0,
+                                           True, o.variance, o.usv_velocity_cov, o.usv_position_cov, 1.0, -100.0,
+                                           2.0, 1.0, 1e-12, h)
+        ekf.x[:3] += ekf.x[3:] * (o.time - first.time)   # keep the state near the geometry
+        first = o
         start = time.perf_counter()
-        tracker.initial_hypotheses(foas, depths)
+        ekf.update(np.array([o.frequency]), jac, hx, R=np.array([[R]]))
         times.append(time.perf_counter() - start)
     return times
 
 
 def nees(method, runs):
-    """(average NEES, median of per-run NEES, initialised runs, first-estimate pings, initial errors)."""
-    per_run, first, init_err = [], [], []
+    per_run, first = [], []
     for seed in range(runs):
         foas, depths, truth = Scenario(steps=50, seed=seed, usv_pattern="zigzag", **NOISE).run()
         tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6))
         estimates = feed(tracker, foas, depths)
-        ks = [k for k, e in enumerate(estimates) if e is not None]
+        ks = [k for k, e in enumerate(estimates) if e is not None and e.x is not None]
         if not ks:
             continue
         first.append(ks[0])
-        init_err.append(np.linalg.norm(estimates[ks[0]].x[:3] - truth[ks[0]][:3]))
         per_run.append(np.mean([(estimates[k].x - truth[k]) @ np.linalg.solve(estimates[k].P, estimates[k].x - truth[k])
                                 for k in ks[3:]]))
-    return float(np.mean(per_run)), float(np.median(per_run)), len(first), first, init_err
+    return float(np.mean(per_run)), len(per_run), first
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=50, help="seeds for the NEES")
+    parser.add_argument("--seeds", type=int, default=2, help="seeds per foreign geometry")
+    parser.add_argument("--skip-foreign", action="store_true")
     args = parser.parse_args()
+    if not args.skip_foreign:
+        import rclpy
+        from rclpy.context import Context
+
+        context = Context()
+        rclpy.init(context=context, domain_id=101)
+        try:
+            foreign_accuracy(range(100, 100 + args.seeds), context)
+        finally:
+            rclpy.try_shutdown(context=context)
+    baseline = None
     for method in METHODS:
-        t = update_times(method)
+        t, foas, _ = update_times(method)
+        if baseline is None:
+            baseline = statistics.median(filterpy_times(foas))
+            print(f"FilterPy ExtendedKalmanFilter.update (same problem): median {baseline * 1e3:.3f} ms")
         med = statistics.median(t)
-        print(f"{method}: median FOA update {med * 1e3:.3f} ms over {len(t)} updates "
-              f"(target <= 1 ms: ratio {med / 1e-3:.2f})")
-    t = init_times()
-    med = statistics.median(t)
-    print(f"initialisation (12 FOAs, grid + refinement): median {med:.3f} s over {len(t)} "
-          f"(target <= 0.5 s: ratio {med / 0.5:.2f})")
+        print(f"{method}: add_foa median {med * 1e3:.3f} ms over {len(t)} FOAs, {med / baseline:.1f} x FilterPy's "
+              f"update" + (f" (target <= 0.15 ms: ratio {med / 0.15e-3:.2f})" if method == "iterated_ekf" else ""))
     low, high = chi2.ppf([0.025, 0.975], 6 * args.runs) / args.runs
     for method in METHODS:
-        mean, median, initialised, first, init_err = nees(method, args.runs)
-        print(f"{method}: average NEES {mean:.2f} (median of runs {median:.2f}) over {initialised} runs; "
-              f"95% interval [{low:.2f}, {high:.2f}]")
-    print(f"initialisation without prior: {initialised}/{args.runs} runs within 50 pings; first estimate at ping "
-          f"{np.median(first):.0f} (median, max {max(first)}); initial position error median {np.median(init_err):.1f} m, "
-          f"90th percentile {np.percentile(init_err, 90):.1f} m")
+        mean, initialised, first = nees(method, args.runs)
+        print(f"{method}: average NEES {mean:.2f} over {initialised} runs (95% interval [{low:.2f}, {high:.2f}]); "
+              f"first estimate at ping {np.median(first):.0f} (median, max {max(first)})")
 
 
 if __name__ == "__main__":

@@ -56,6 +56,8 @@ class EstimatorConfig:
     consistency_window: int = 20           # FOAs in the NIS consistency monitor
     consistency_probability: float = 0.999  # chi-square band of the summed NIS
     consistency_reinit_after: int = 20     # FOAs the monitor may stay above its band before re-initialising
+    batch_check_every: int = 10            # FOAs between batch checks of the track (0: never)
+    batch_check_chi2: float = 25.0         # the recent batch fits this much better than the track: corrected
     min_foa_spacing: float = 0.25          # FOAs closer than this fraction of the ping interval: rate-limited
     max_position_std: float = 1000.0       # [m] an estimate less certain than this is not published
     max_jump: float = 1000.0               # [m] beyond max speed x time: a jump, not published

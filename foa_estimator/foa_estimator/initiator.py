@@ -224,8 +224,31 @@ class FoaInitiator:
             cov_p=np.ascontiguousarray(np.stack([o.usv_position_cov for o in pool])),
             wander=np.array([self._wander_variance(o, o.time - now, step) for o in pool]),
             d_tau=np.array([d.time - now for d in use]), d_val=np.array([-d.depth for d in use]),
-            d_sig=np.array([math.sqrt(d.variance) for d in use]),
+            # A depth far from the reference time also carries the position wander of the
+            # constant-velocity fit: var(z) grows as sigma^2 T0 |dt|^3 / 3.
+            d_sig=np.array([math.sqrt(d.variance + cfg.init_accel_variance * step * abs(d.time - now) ** 3 / 3.0)
+                            for d in use]),
             approx=np.array([self._approx_sigma(o) for o in pool]), n_depth=len(use), times=[o.time for o in pool])
+
+    def batch_chi2(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation]) -> float:
+        """chi-square of the batch at the state x (at the newest FOA's time), no refit: what
+        the batch says of a filter's state, on the same scale as the fits' (-2 log_weight);
+        residuals beyond init_outlier_sigma count at that value, as the trimmed fits do."""
+        pool = sorted(pool, key=lambda o: o.time)
+        now = pool[-1].time
+        step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
+        a = self._arrays(pool, depths, now, step)
+        m = self.model
+        keep = np.ones(len(pool), dtype=bool)
+        ok, chi, _, _, resid = _evaluate(np.asarray(x, dtype=float), a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"],
+                                         a["given"], a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"],
+                                         a["d_val"], a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2,
+                                         m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance,
+                                         a["approx"], True)
+        if not ok:
+            return math.inf
+        limit = self.config.init_outlier_sigma
+        return float(chi - np.sum(np.maximum(resid ** 2 - limit ** 2, 0.0)))
 
     def _fit(self, x0, arrays, keep, exact, max_iter=100):
         """(chi2, x, H'H, normalised residuals) of the compiled LM from x0, or None."""

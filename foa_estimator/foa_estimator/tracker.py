@@ -27,6 +27,7 @@ The ping interval is measured from the stamps (median spacing), never assumed.
 from __future__ import annotations
 
 import math
+import statistics
 from collections import Counter, deque
 from dataclasses import dataclass, replace
 from typing import List, Optional, Tuple
@@ -79,6 +80,8 @@ def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
 
 def _mixture(hypotheses):
     """(weights normalised, the dominant's mean, covariance with the modes' spread)."""
+    if len(hypotheses) == 1:
+        return np.ones(1), hypotheses[0], hypotheses[0].P
     logw = np.array([h.log_weight for h in hypotheses])
     w = np.exp(logw - logw.max())
     w /= w.sum()
@@ -114,6 +117,9 @@ class FoaTracker:
         self._pool: List[FoaObservation] = []           # FOAs collected for initialisation
         self._batch: List[FoaObservation] = []          # FOAs since the track started (batch refits)
         self._stamps: deque = deque(maxlen=25)          # recent processed stamps (ping interval)
+        self._recent: deque = deque(maxlen=self.config.init_max_measurements)  # for the batch check
+        self._interval_key, self._interval = None, None
+        self._since_check = 0
         self._consecutive_too_old = 0
         self._attempted = False
         self._since_attempt = 0
@@ -126,12 +132,14 @@ class FoaTracker:
 
     def ping_interval(self) -> Optional[float]:
         """The AUV's ping interval [s] measured from the stamps (median spacing), None while unknown."""
+        key = (len(self._stamps), self._stamps[-1] if self._stamps else None, self._stamps[0] if self._stamps else None)
+        if key == self._interval_key:
+            return self._interval
         times = sorted(self._stamps)
-        if len(times) < 3:
-            return None
-        diffs = np.diff(times)
-        diffs = diffs[diffs > 1e-6]
-        return float(np.median(diffs)) if len(diffs) >= 2 else None
+        diffs = [b - a for a, b in zip(times[:-1], times[1:]) if b - a > 1e-6]
+        self._interval_key = key
+        self._interval = statistics.median(diffs) if len(diffs) >= 2 else None
+        return self._interval
 
     def _held_times(self):
         return [o.time for o in self.window] + [o.time for o in self._pool]
@@ -140,7 +148,8 @@ class FoaTracker:
     def _valid_foa(self, obs: FoaObservation) -> bool:
         arrays = (obs.usv_position, obs.usv_velocity, obs.usv_position_cov, obs.usv_velocity_cov)
         scalars = (obs.time, obs.frequency, obs.carrier_frequency, obs.variance)
-        if not all(math.isfinite(v) for v in scalars) or not all(np.all(np.isfinite(a)) for a in arrays):
+        # One sum per array: finite only if every entry is.
+        if not all(math.isfinite(v) for v in scalars) or not all(math.isfinite(float(a.sum())) for a in arrays):
             self.counters["foa_nonfinite"] += 1
             return False
         if obs.variance < 0:
@@ -298,6 +307,9 @@ class FoaTracker:
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, rejections, recent,
                                 obs.time if accepted else state.last_accepted, resolved_for, inconsistent_for,
                                 False, False)
+        self._recent.append(obs)
+        if not lost_reason:
+            reason = self._batch_check() or reason
         if lost_reason:
             estimate = self._lost_estimate(obs.time, lost_reason)
             self._restart(self.window[-cfg.window_size:])
@@ -308,6 +320,39 @@ class FoaTracker:
         if not reason and not accepted:
             reason = "FOA rejected by the gate"
         return self._estimate(obs.time, nis, accepted, used_depth, reason)
+
+    def _batch_check(self) -> str:
+        """Every `batch_check_every` FOAs: does the best constant-velocity fit of the recent
+        batch (global search, seeded with the track too) explain it much better than the
+        track's dominant mode? A likelihood-ratio test on the same data; a filter locked on a
+        wrong state (a confident EKF whose covariance shrank faster than its error) fails it,
+        and its modes are replaced by the batch's. Returns a reason when it corrected."""
+        cfg = self.config
+        self._since_check += 1
+        if not cfg.batch_check_every or self._since_check < cfg.batch_check_every:
+            return ""
+        if len(self._recent) < min(self._recent.maxlen, 2 * cfg.window_size):
+            return ""
+        self._since_check = 0
+        state = self.state
+        pool = list(self._recent)
+        track_chi = self.initiator.batch_chi2(state.hypotheses[0].x, pool, self.depths)
+        found = self.initiator.initiate(pool, self.depths, extra_seeds=[h.x for h in state.hypotheses])
+        if not found:
+            return ""
+        self.counters["batch_check"] += 1
+        best_chi = -2.0 * found[0].log_weight
+        if track_chi - best_chi <= cfg.batch_check_chi2:
+            return ""
+        # Only a batch that one constant velocity explains well may correct the track: over a
+        # turn the batch fit is wrong too, and the filter (or its manoeuvre model) knows better.
+        dof = len(pool) + len([d for d in self.depths if pool[0].time - 30.0 <= d.time <= pool[-1].time]) - STATE_DIM
+        if best_chi > chi2.ppf(0.99, max(dof, 1)):
+            self.counters["batch_check_not_constant_velocity"] += 1
+            return ""
+        self.counters["batch_check_corrected"] += 1
+        self.state = replace(state, hypotheses=tuple(found), resolved_for=-1, inconsistent_for=0)
+        return f"corrected by the batch check (track chi2 {track_chi:.0f} vs {best_chi:.0f} over {len(pool)} FOAs)"
 
     def _step_hypothesis(self, h: GaussianHypothesis, obs: FoaObservation, state: TrackState):
         """One mode through one FOA: predict (constant velocity), the depth reports since the
@@ -528,24 +573,28 @@ class FoaTracker:
 
     # ---- output -------------------------------------------------------------------------
     def window_crlb(self, x) -> np.ndarray:
+        """diag of the inverse Fisher information of the current window (N FOAs + the newest
+        depth) at x; -1 everywhere where unobservable."""
         if not self.window:
             return np.full(STATE_DIM, -1.0)
-        now = self.window[-1].time
-        info = np.zeros((STATE_DIM, STATE_DIM))
-        model = self.updater.model
-        try:
-            for o in self.window:
-                _, h, R = model.predict(x, o.time - now, o.usv_position, o.usv_velocity, o.carrier_frequency,
-                                        o.variance, o.usv_position_cov, o.usv_velocity_cov)
-                info += np.outer(h, h) / R
-        except MeasurementModelError:
+        w = self.window
+        now = w[-1].time
+        m = self.updater.model
+        ok, info = compiled.window_information(
+            x, np.array([o.time - now for o in w]), np.array([o.usv_position for o in w]),
+            np.array([o.usv_velocity for o in w]), np.array([o.carrier_frequency for o in w]), m.sound_speed,
+            m.model_delay, np.array([o.variance for o in w]), np.array([o.usv_velocity_cov for o in w]),
+            np.array([o.usv_position_cov for o in w]), m.sound_speed_std ** 2, m.k_e_db, m.path_loss_exponent,
+            m.reference_distance, m.min_variance)
+        if not ok:
             return np.full(STATE_DIM, -1.0)
         newest = self._newest_depth(now)
         if newest is not None:
+            dt = newest.time - now
             info[2, 2] += 1.0 / newest.variance
-            info[2, 5] += (newest.time - now) / newest.variance
-            info[5, 2] += (newest.time - now) / newest.variance
-            info[5, 5] += (newest.time - now) ** 2 / newest.variance
+            info[2, 5] += dt / newest.variance
+            info[5, 2] += dt / newest.variance
+            info[5, 5] += dt * dt / newest.variance
         bound = np.empty(STATE_DIM)
         return bound if compiled.crlb_bound(info, 1e12, bound) else np.full(STATE_DIM, -1.0)
 

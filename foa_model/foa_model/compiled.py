@@ -280,3 +280,22 @@ def foa_batch(p_u, v_u, p_s, v_s, f0, c0):
         dc[k] = dck
         dist[k] = dk
     return status, g, jac, dvs, dc, dist
+
+
+@njit(cache=True)
+def window_information(x, tau, p_s, v_s, f0, c0, model_delay, given, cov_v, cov_p, sound_speed_var, k_e_db, beta,
+                       l0, min_variance):
+    """Fisher information (6, 6) of K FOAs received tau (K,) after the time of x, each with
+    its effective variance (foa_measurement); ok = False where the model is undefined."""
+    info = np.zeros((6, 6))
+    h = np.empty(6)
+    for k in range(tau.shape[0]):
+        status, g, R = foa_measurement(x, tau[k], p_s[k], v_s[k], f0[k], c0, model_delay, given[k], cov_v[k],
+                                       cov_p[k], sound_speed_var, k_e_db, beta, l0, min_variance, h)
+        if status != OK:
+            return False, info
+        for i in range(6):
+            hi = h[i] / R
+            for j in range(6):
+                info[i, j] += hi * h[j]
+    return True, info
