@@ -102,7 +102,7 @@ def foreign_accuracy(seeds, context):
 
 def update_times(method, steps=200):
     foas, depths, _ = Scenario(steps=steps, seed=1, usv_pattern="orbit", **NOISE).run()
-    tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6))
+    tracker = FoaTracker(EstimatorConfig(motion_model="cv", method=method, accel_noise_variance=1e-6))
     times = []
     for foa in foas:
         for d in depths:
@@ -155,7 +155,7 @@ def nees(method, runs):
     per_run, first = [], []
     for seed in range(runs):
         foas, depths, truth = Scenario(steps=50, seed=seed, usv_pattern="zigzag", **NOISE).run()
-        tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6))
+        tracker = FoaTracker(EstimatorConfig(motion_model="cv", method=method, accel_noise_variance=1e-6))
         estimates = feed(tracker, foas, depths)
         ks = [k for k, e in enumerate(estimates) if e is not None and e.x is not None]
         if not ks:

@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="FOA navigation maintainers",
     maintainer_email="maintainers@foa-nav.org",
-    description="FOA measurement model and rolling-horizon AUV state estimator.",
+    description="The AUV track from FOA, depth and GPS, and estimator_node.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["estimator_node = foa_estimator.node:main"]},
 )

@@ -52,6 +52,10 @@ class Recorder(Node):
         return self.messages
 
 
+# The simulators' datum (usv_sim's default): the estimator's enu frame must be the same.
+SIM_DATUM = [36.80, -121.90, 0.0]
+
+
 def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, estimator=None, timeout_s=120.0):
     """Clock + auv_sim + usv_sim (+ estimator) + recorder in one executor; returns
     (recorder, nodes). With `estimator` (its parameter overrides) the estimator takes part in
@@ -77,7 +81,7 @@ def run_inprocess(context, steps, step_period=3.0, auv=None, usv=None, estimator
         from foa_estimator.node import EstimatorNode
 
         nodes.append(EstimatorNode(context=context, parameter_overrides=_overrides(
-            {"lockstep": True, "step_period": step_period, **estimator})))
+            {"lockstep": True, "step_period": step_period, "datum": SIM_DATUM, **estimator})))
     executor = SingleThreadedExecutor(context=context)
     for node in [recorder, *nodes]:
         executor.add_node(node)

@@ -11,7 +11,7 @@ from foa_estimator import (STATUS_DEGRADED, STATUS_TRACKING, DepthObservation, E
                                      FoaTracker)
 from scenario import Scenario, feed
 
-CONFIG = EstimatorConfig(accel_noise_variance=1e-8, sound_speed_std=0.0)
+CONFIG = EstimatorConfig(motion_model="cv", accel_noise_variance=1e-8, sound_speed_std=0.0)
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ def average_nees(method, runs=RUNS):
         foas, depths, truth = Scenario(steps=STEPS, seed=seed, foa_noise=True, sound_speed_std=1.0,
                                        gps_position_std=0.5, gps_velocity_std=0.02, auv_accel_variance=1e-6,
                                        depth_std=0.1, depth_loss=0.2, usv_pattern="zigzag").run()
-        tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-6, sound_speed_std=1.0))
+        tracker = FoaTracker(EstimatorConfig(motion_model="cv", method=method, accel_noise_variance=1e-6, sound_speed_std=1.0))
         estimates = feed(tracker, foas, depths)
         ks = [k for k, e in enumerate(estimates) if e is not None and e.x is not None]
         assert ks, f"seed {seed}: never initialised ({dict(tracker.counters)})"

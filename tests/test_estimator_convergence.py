@@ -12,7 +12,7 @@ from scenario import Scenario, feed
 @pytest.mark.parametrize("pattern", ["orbit", "circle"])
 def test_noise_free_estimate_converges(method, pattern):
     foas, depths, truth = Scenario(steps=100, depth_std=0.01, usv_pattern=pattern).run()
-    tracker = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=1e-12, sound_speed_std=0.0))
+    tracker = FoaTracker(EstimatorConfig(motion_model="cv", method=method, accel_noise_variance=1e-12, sound_speed_std=0.0))
     estimates = feed(tracker, foas, depths)
     final = estimates[-1]
     assert np.linalg.norm(final.x[:3] - truth[-1][:3]) < 0.1

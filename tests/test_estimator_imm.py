@@ -88,7 +88,8 @@ def test_imm_with_one_model_is_the_plain_filter_exactly():
                                gps_velocity_std=0.02, auv_accel_variance=1e-6, depth_loss=0.2,
                                usv_pattern="zigzag").run()
     for method in ("iterated_ekf", "ekf", "rolling_sequential_ekf"):
-        plain = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0))
+        plain = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
+                                           motion_model="cv"))
         single = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
                                             motion_model="imm", imm_accel_noise_variances=(2e-5,),
                                             imm_mean_sojourn=(100.0,), imm_model_names=("cv",)))
@@ -99,9 +100,12 @@ def test_imm_with_one_model_is_the_plain_filter_exactly():
             if ea is None:
                 continue
             assert (ea.status, ea.reason, ea.accepted, ea.hypotheses) == (eb.status, eb.reason, eb.accepted, eb.hypotheses)
-            assert np.array_equal(ea.x, eb.x) and np.array_equal(ea.P, eb.P), method
-            assert ea.nis == eb.nis or (math.isnan(ea.nis) and math.isnan(eb.nis))
-        assert [h.log_weight for h in plain.state.hypotheses] == [h.log_weight for h in single.state.hypotheses]
+            # Equal to rounding (the IMM's moment matching adds zero spread terms in another order).
+            np.testing.assert_allclose(ea.x, eb.x, rtol=1e-12, atol=1e-9, err_msg=method)
+            np.testing.assert_allclose(ea.P, eb.P, rtol=1e-9, atol=1e-12, err_msg=method)
+            assert ea.nis == pytest.approx(eb.nis, rel=1e-9) or (math.isnan(ea.nis) and math.isnan(eb.nis))
+        np.testing.assert_allclose([h.log_weight for h in plain.state.hypotheses],
+                                   [h.log_weight for h in single.state.hypotheses], rtol=1e-9)
         assert single.model_probabilities() == (("cv",), (1.0,))
 
 
@@ -160,7 +164,7 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
         assert list(msg.model_names) == ["cv_steady", "cv_manoeuvre"]
         assert len(msg.model_probabilities) == 2 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
     assert any(abs(m.model_probabilities[0] - good[0].model_probabilities[0]) > 1e-3 for m in good)
-    plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum)}, context=ros_context)
+    plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum), "motion_model": "cv"}, context=ros_context)
     assert all(list(m.model_names) == ["cv"] and list(m.model_probabilities) == [1.0]
                for m in plain.estimates if m.status != m.STATUS_LOST)
 

@@ -7,7 +7,7 @@ import pytest
 from foa_estimator import STATUS_DEGRADED, STATUS_INITIALIZING, STATUS_TRACKING, EstimatorConfig, FoaTracker
 from scenario import Scenario, feed
 
-CONFIG = EstimatorConfig(accel_noise_variance=1e-8, sound_speed_std=0.0)
+CONFIG = EstimatorConfig(motion_model="cv", accel_noise_variance=1e-8, sound_speed_std=0.0)
 GEOMETRIES = [
     dict(auv_start=(40.0, 80.0, -100.0, 1.6, 1.2, 0.0), usv_start=(-60.0, -40.0, 0.3)),
     dict(auv_start=(-150.0, 20.0, -50.0, 2.0, 0.0, 0.0), usv_start=(0.0, 0.0, 2.5)),
@@ -50,7 +50,7 @@ def test_mirror_ambiguity_kept_then_resolved():
 def test_prior_starts_tracking_at_once():
     foas, depths, truth = Scenario(steps=50, depth_std=0.01, usv_pattern="zigzag").run()
     prior = tuple(truth[0] + [5.0, -5.0, 1.0, 0.2, -0.2, 0.0])
-    tracker = FoaTracker(EstimatorConfig(accel_noise_variance=1e-8, sound_speed_std=0.0, prior_mean=prior,
+    tracker = FoaTracker(EstimatorConfig(motion_model="cv", accel_noise_variance=1e-8, sound_speed_std=0.0, prior_mean=prior,
                                          prior_covariance=(100.0, 100.0, 4.0, 1.0, 1.0, 0.1)))
     estimates = feed(tracker, foas, depths)
     assert estimates[0] is not None

@@ -107,7 +107,7 @@ from foa_common.params import ParameterError  # noqa: E402
 @pytest.mark.parametrize("name,value,reason", [
     ("window_size", 5, "window_size"), ("method", "magic", "must be one of"),
     ("prior_mean", [1.0, 2.0], "prior"), ("accel_noise_variance", 0.0, "must be > 0"),
-    ("datum", [1.0, 2.0], "exactly 3 entries")])
+    ("datum", [1.0, 2.0], "lat deg, lon deg, alt m")])
 def test_estimator_bad_parameters_refused(ros_context, name, value, reason):
     overrides = [Parameter(name, value=value)]
     if name == "prior_mean":

@@ -17,7 +17,7 @@ KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scip
         "zstandard": "python3-zstandard", "distributed": "python3-distributed", "foxglove": "python3-foxglove-sdk"}
 # Still to be declared by the package's owner (the estimator rewrite is under way); strict: the
 # test fails as soon as the package.xml is fixed, so that this entry is removed then.
-PENDING = {"foa_estimator": "package.xml misses imports of the rewrite in progress"}
+PENDING = {}
 
 PACKAGES = sorted(p.parent.name for p in REPO_ROOT.glob("*/package.xml"))
 

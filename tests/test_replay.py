@@ -27,7 +27,8 @@ from rclpy.parameter import Parameter
 from scenario import Scenario
 from third_party_bag import write_bag
 
-PARAMS = ["-p", "accel_noise_variance:=1e-6"]
+DATUM = "-p", "datum:=[36.80, -121.90, 0.0]"     # the bags' datum (tests/third_party_bag.py)
+PARAMS = ["-p", "accel_noise_variance:=1e-6", *DATUM]
 
 
 def _scenario():
@@ -50,7 +51,7 @@ def _estimates_from_bag(path):
 
 def test_third_party_bag_replays_and_output_reopens(bag, tmp_path):
     path, counts, truth = bag
-    result = replay(path, tmp_path / "out", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    result = replay(path, tmp_path / "out", PARAMS, progress=False)
     assert result.ignored_topics == ("/extra/chatter",)
     assert result.messages_played["/usv/acoustic/foa"] == counts["/usv/acoustic/foa"]
     assert result.estimates > 10
@@ -77,8 +78,8 @@ def test_third_party_bag_replays_and_output_reopens(bag, tmp_path):
 
 def test_replay_is_deterministic(bag, tmp_path):
     path, _, _ = bag
-    replay(path, tmp_path / "a", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
-    replay(path, tmp_path / "b", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    replay(path, tmp_path / "a", PARAMS, progress=False)
+    replay(path, tmp_path / "b", PARAMS, progress=False)
     assert _estimates_from_bag(tmp_path / "a" / "estimates") == _estimates_from_bag(tmp_path / "b" / "estimates")
     assert (tmp_path / "a" / "estimates.csv").read_text() == (tmp_path / "b" / "estimates.csv").read_text()
 
@@ -87,10 +88,11 @@ def test_replay_equals_publishing_live(bag, tmp_path, ros_context):
     import rclpy
 
     path, _, _ = bag
-    replay(path, tmp_path / "r", PARAMS, progress=False, domain_id=TEST_DOMAIN_ID)
+    replay(path, tmp_path / "r", PARAMS, progress=False)
     replayed = [deserialize_message(raw, AuvStateEstimate) for _, raw in _estimates_from_bag(tmp_path / "r" / "estimates")]
 
-    node = EstimatorNode(context=ros_context, parameter_overrides=[Parameter("accel_noise_variance", value=1e-6)])
+    node = EstimatorNode(context=ros_context, parameter_overrides=[Parameter("accel_noise_variance", value=1e-6),
+                                                                   Parameter("datum", value=[36.80, -121.90, 0.0])])
     driver = rclpy.create_node("live_driver", context=ros_context)
     from foa_bringup.replay import INPUTS
     pubs = {node.params[param]: driver.create_publisher(cls, node.params[param], SENSOR_QOS) for param, cls in INPUTS.items()}
@@ -109,6 +111,8 @@ def test_replay_equals_publishing_live(bag, tmp_path, ros_context):
     spin_until(executor, lambda: len(live) >= len(replayed), 10.0,
                lambda: f"live run gave {len(live)} estimates, replay {len(replayed)}")
     executor.shutdown()
+    node.destroy_node()        # its writers leave the domain now, not when the lease expires
+    driver.destroy_node()
     assert len(live) == len(replayed)
     for a, b in zip(live, replayed):
         # NaN != NaN: the NIS is NaN on the first estimate of a track in both runs.
@@ -127,7 +131,7 @@ def test_bag_without_foa_topic_is_refused(tmp_path):
         conn = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
         writer.write(conn, 1, store.serialize_cdr(store.types["std_msgs/msg/String"](data="x"), "std_msgs/msg/String"))
     with pytest.raises(ReplayError, match="no FOA topic"):
-        replay(path, tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+        replay(path, tmp_path / "out", progress=False)
 
 
 def test_bag_with_no_complete_chunk_is_refused_clearly(bag, tmp_path):
@@ -139,20 +143,19 @@ def test_bag_with_no_complete_chunk_is_refused_clearly(bag, tmp_path):
     mcap_file = next(damaged.glob("*.mcap"))
     mcap_file.write_bytes(mcap_file.read_bytes()[:2000])
     with pytest.raises(ReplayError, match="cannot open bag"):
-        replay(damaged, tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+        replay(damaged, tmp_path / "out", progress=False)
 
 
 def test_missing_bag_is_refused(tmp_path):
     with pytest.raises(ReplayError, match="cannot open bag"):
-        replay(tmp_path / "nothing_here", tmp_path / "out", progress=False, domain_id=TEST_DOMAIN_ID)
+        replay(tmp_path / "nothing_here", tmp_path / "out", progress=False)
 
 
 def test_sqlite3_bag_replays(tmp_path):
     path = tmp_path / "sqlite_bag"
     write_bag(path, Scenario(steps=20, seed=1, usv_pattern="orbit", depth_std=0.01), storage=StoragePlugin.SQLITE3,
               extra_topic=False)
-    result = replay(path, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8"], progress=False,
-                    domain_id=TEST_DOMAIN_ID)
+    result = replay(path, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8", *DATUM], progress=False)
     assert result.messages_played["/usv/acoustic/foa"] == 20
 
 
@@ -160,7 +163,7 @@ def test_cli_replay_prints_summary(bag, tmp_path):
     path, _, _ = bag
     env = {**os.environ, "ROS_DOMAIN_ID": str(TEST_DOMAIN_ID)}
     proc = subprocess.run(["foa", "replay", str(path), "--out", str(tmp_path / "cli"), "--no-progress",
-                           "-p", "estimator.accel_noise_variance:=1e-6"],
+                           "-p", "estimator.accel_noise_variance:=1e-6", "-p", "estimator.datum=[36.80,-121.90,0.0]"],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "ignored topics (not estimator inputs): /extra/chatter" in proc.stdout
@@ -176,8 +179,7 @@ def test_truncated_bag_replays_what_can_be_read(tmp_path):
     mcap_file = next(damaged.glob("*.mcap"))
     data = mcap_file.read_bytes()
     mcap_file.write_bytes(data[: int(len(data) * 0.75)])    # a recorder killed mid-run
-    result = replay(damaged, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8"], progress=False,
-                    domain_id=TEST_DOMAIN_ID)
+    result = replay(damaged, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8", *DATUM], progress=False)
     assert "damaged" in result.read_error
     played = result.messages_played["/usv/acoustic/foa"]
     assert 0 < played < counts["/usv/acoustic/foa"]
@@ -192,7 +194,7 @@ def test_rate_mode_drives_an_estimator_in_another_process(tmp_path, ros_context)
     path = tmp_path / "rate_bag"
     write_bag(path, Scenario(steps=25, seed=1, usv_pattern="orbit", depth_std=0.01), extra_topic=False)
     env = {**os.environ, "ROS_DOMAIN_ID": str(TEST_DOMAIN_ID)}
-    estimator = subprocess.Popen(["estimator_node", "--ros-args", "-p", "accel_noise_variance:=1e-8",
+    estimator = subprocess.Popen(["estimator_node", "--ros-args", "-p", "accel_noise_variance:=1e-8", *DATUM,
                                   "-p", "use_sim_time:=true"], env=env, stdout=subprocess.PIPE,
                                  stderr=subprocess.STDOUT, text=True, start_new_session=True)
     listener = rclpy.create_node("rate_listener", context=ros_context)
@@ -203,7 +205,7 @@ def test_rate_mode_drives_an_estimator_in_another_process(tmp_path, ros_context)
     try:
         spin_until(executor, lambda: listener.count_subscribers("/usv/acoustic/foa") > 0
                    and listener.count_publishers("/auv/estimate") > 0, 20.0, "estimator_node did not come up")
-        played = play_at_rate(path, 25.0, domain_id=TEST_DOMAIN_ID)
+        played = play_at_rate(path, 25.0)
         assert played > 100
         spin_until(executor, lambda: len(received) >= 5, 20.0, lambda: f"only {len(received)} estimates")
     finally:

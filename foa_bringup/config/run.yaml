@@ -22,6 +22,10 @@ nodes:
     accel_noise_variance: 1.0e-6     # m^2/s^4
   usv_sim: {}
   estimator:
+    # The closed-loop study (docs/results.md) was made with one constant-velocity model; the
+    # estimator's own default is the IMM (steady + manoeuvre models), which the manoeuvring-AUV
+    # work (issue 13) is to study in the loop.
+    motion_model: cv
     # The filter's process noise must cover the AUV's manoeuvres, not only its noise: the
     # tightest scripted turn (case4: 2 m/s at 0.05 rad/s) is a 0.1 m/s^2 lateral acceleration,
     # so sigma_u_a^2 = (0.1 m/s^2)^2. With the paper-like 1e-6 the filter is over-confident in

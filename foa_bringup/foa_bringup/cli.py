@@ -123,6 +123,8 @@ def _start_view(args, command, topics=None, datum=None):
         raise BadInput(f"--foxglove-hold {args.foxglove_hold}: must be >= 0 seconds (or inf)")
     from foa_bringup.live_view import LiveView, LiveViewError
 
+    if datum is not None and len(datum) != 3:
+        datum = None          # the estimator takes its first GPS fix: the view shows the USV from truth only
     try:
         view = LiveView(args.foxglove_port, topics=topics, datum=datum, name=f"foa {command}")
     except LiveViewError as exc:

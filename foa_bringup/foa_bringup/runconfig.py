@@ -188,6 +188,13 @@ def node_parameters(cfg: dict) -> dict:
         if clash:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
         params[node].update(cfg["nodes"][node])
+    # One enu frame for the whole run: the estimator and the planner take the simulated GPS's
+    # datum unless told otherwise (the estimator's own default is its first GPS fix).
+    from usv_sim.node import PARAMS as USV_PARAMS
+
+    datum = params["usv_sim"].get("datum", next(p.default for p in USV_PARAMS if p.name == "datum"))
+    for node in ("estimator", "planner"):
+        params[node].setdefault("datum", list(datum))
     return params
 
 

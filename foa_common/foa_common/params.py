@@ -10,6 +10,7 @@ defaults in the package's config YAML; a test compares them.
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -34,6 +35,7 @@ class Param:
     length: int | None = None         # exact length for array parameters
     min_length: int | None = None
     read_only: bool = True
+    basis: str = ""                   # why the default holds (written above it in the YAML)
 
     def descriptor(self) -> ParameterDescriptor:
         text = self.description + (f" [{self.unit}]" if self.unit else "")
@@ -215,6 +217,8 @@ def to_yaml(node_name: str, specs: Sequence[Param], title: str) -> str:
     for spec in specs:
         unit = f" [{spec.unit}]" if spec.unit else ""
         rng = _range_text(spec)
+        if spec.basis:
+            lines += [f"    # {line}" for line in textwrap.wrap(f"basis: {spec.basis}", 92)]
         lines.append(f"    {spec.name}: {_yaml_value(spec.default)}  # {spec.description}{unit}"
                      + (f" ({rng})" if rng else ""))
     return "\n".join(lines) + "\n"

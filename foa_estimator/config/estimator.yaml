@@ -4,28 +4,66 @@
 # Format per entry: value  # meaning [unit] (range)
 estimator:
   ros__parameters:
-    method: "iterated_ekf"  # estimator (one of rolling_sequential_ekf, iterated_ekf)
+    # basis: the consistent method (each FOA used once); the paper's rolling_sequential_ekf reuses
+    # each FOA N times and is over-confident (NEES), ekf is the iterated update without iterations
+    method: "iterated_ekf"  # estimator (one of iterated_ekf, rolling_sequential_ekf, ekf)
+    # basis: the paper's middle value (N in 6..10); 6 unknowns need >= 6 FOAs; the batch fit and
+    # the CRLB field use it, the filter itself does not depend on it
     window_size: 8  # FOA measurements per window N (>= 6, <= 100)
+    # basis: nominal sea-water sound speed; the physical range 1450-1550 m/s is covered by
+    # sound_speed_std
     sound_speed: 1500.0  # nominal sound speed c0 [m/s] (>= 1000, <= 2000)
+    # basis: per-ping and seasonal variation of c around c0; its FOA term is ~100x below the GPS-
+    # velocity term, so the value matters little
     sound_speed_std: 1.0  # sound speed uncertainty sigma_c [m/s] (>= 0, <= 100)
-    accel_noise_variance: 0.001  # AUV acceleration noise variance the filter assumes [m^2/s^4] (> 0, <= 10)
+    # basis: an AUV on a leg under speed and heading control wanders ~0.01 m/s per ping interval;
+    # a turn is a manoeuvre (motion_model imm) not noise; measured on foreign bags
+    # (benchmarks/bench_estimator.py)
+    accel_noise_variance: 0.0001  # AUV acceleration noise variance the filter assumes [m^2/s^4] (> 0, <= 10)
     init_accel_noise_variance: 0.0  # AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance) [m^2/s^4] (>= 0, <= 10)
+    # basis: a 3.9-sigma gate: rejects outliers, lets through 1 in 10^4 good FOAs
     gate_probability: 0.9999  # NIS gate probability (chi-square, 1 dof) (>= 0.5, <= 0.999999)
+    # basis: the acoustic range of a modem-class link at 10-15 kHz; the AUV must be within it to
+    # be heard
     search_radius: 600.0  # initial search radius around the USV [m] (>= 10, <= 10000)
+    # basis: finer than the basin of attraction of the local fit at the ranges the search covers
     search_grid_step: 10.0  # initial search grid step [m] (>= 0.5, <= 500)
-    init_max_position_std: 10.0  # accept an initial solution this precise (horizontal std) [m] (>= 0.1, <= 10000)
+    # basis: TRACKING means metre-level: a 10 m horizontal std, about the spread of a good
+    # window's CRLB at 100-300 m
+    tracking_max_position_std: 10.0  # horizontal position std above which the status stays INITIALIZING [m] (>= 0.1, <= 10000)
+    # basis: beyond the search radius the estimate says nothing the search region did not
+    max_position_std: 1000.0  # an estimate less certain than this (horizontal std) is not published as a position: status LOST [m] (>= 1, <= 1000000)
+    # basis: no AUV moves a kilometre beyond its speed between two FOAs; such a jump is a broken
+    # filter
+    max_jump: 1000.0  # a jump beyond this plus the search speed x time is not published: status LOST, re-initialise [m] (>= 1, <= 1000000)
+    # basis: the left/right and fore/aft mirrors of a symmetric geometry, and their combination
+    max_hypotheses: 4  # modes (mirror solutions) carried at once (>= 1, <= 16)
     prior_mean: [0.0]  # optional prior [x y z vx vy vz] in enu ([0.0] = none) [m, m/s]
     prior_covariance: [0.0]  # diagonal of the prior's covariance ([0.0] = none) [m^2, m^2/s^2]
-    datum: [36.8, -121.9, 0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]
-    gps_max_gap: 2.5  # GPS samples further apart than this do not bracket an FOA [s] (> 0, <= 60)
-    gps_max_extrapolation: 1.0  # extrapolate the USV state at most this far past the last GPS sample [s] (>= 0, <= 60)
+    # basis: the enu origin is the user's choice; without one, the first fix makes a frame near
+    # the data (never a datum of our simulator's)
+    datum: [0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix (its altitude taken as the sea surface), logged [deg, deg, m]
+    # basis: the enu plane departs from the sea surface by d^2/2R, 31 m at 20 km: beyond, depth
+    # and z no longer agree
+    max_datum_distance: 20000.0  # GPS fixes farther than this from the datum are refused (the enu plane leaves the sea surface by d^2 / 2R: 31 m at 20 km; a wrong datum) [m] (>= 1, <= 10000000)
+    # basis: measured, not assumed: 3 GPS intervals lets one sample drop out at any rate
+    gps_max_gap: 0.0  # GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval) [s] (>= 0, <= 60)
+    # basis: measured: 1.5 GPS intervals, the wait for the next sample that never came
+    gps_max_extrapolation: 0.0  # extrapolate the USV state at most this far past the last GPS sample (0: 1.5 x the measured GPS interval) [s] (>= 0, <= 60)
+    # basis: no driver delays a GPS sample by 10 s; an FOA that far ahead has a wrong clock
+    gps_max_lead: 10.0  # an FOA stamped more than this after the newest GPS sample is a clock error: rejected [s] (> 0, <= 3600)
+    # basis: a consumer GNSS receiver's horizontal error when the fix carries no covariance
     default_gps_position_std: 2.0  # USV position std when a fix has no covariance [m] (> 0, <= 1000)
+    # basis: a consumer GNSS receiver's velocity error when the message carries no covariance
     default_gps_velocity_std: 0.1  # USV velocity std when a velocity has no covariance [m/s] (> 0, <= 100)
     path_length: 1000  # poses kept in the published estimate path (>= 1, <= 1000000)
     path_publish_every: 10  # publish the (growing) path every this many estimates; it is for display (>= 1, <= 1000000)
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["auv_sim", "usv_sim"]  # lockstep participants whose outputs this node reads
-    step_period: 3.0  # lockstep step period, the ping interval T0 (0: ticks at any time, as in a replay) [s] (>= 0, <= 600)
+    # basis: a replay (or a live vehicle) ticks at any time; only a lockstep simulation sets it,
+    # and the estimator measures the ping interval from the stamps whatever it is
+    step_period: 0.0  # lockstep step period of a simulation (0: ticks at any time, as in a replay; the estimator itself measures the ping interval from the stamps) [s] (>= 0, <= 600)
+    diagnostics_period: 1.0  # period of /diagnostics, in every state [s] (>= 0.01, <= 3600)
     foa_topic: "/usv/acoustic/foa"  # FOA input
     depth_topic: "/usv/acoustic/depth"  # depth report input
     gps_fix_topic: "/usv/gps/fix"  # GPS fix input
@@ -33,3 +71,10 @@ estimator:
     estimate_topic: "/auv/estimate"  # AuvStateEstimate output
     odometry_topic: "/auv/estimate/odometry"  # estimate as nav_msgs/Odometry
     path_topic: "/auv/estimate/path"  # estimate history as nav_msgs/Path
+    # basis: measured on foreign bags (benchmarks/compare_motion_models.py, 15 straight-leg bags):
+    # imm's second-half RMSE is 0.6-1.4 x the posterior CRLB, cv's (1e-4) 1.0-8.4 x; a real AUV's
+    # noise is unknown, the steady/manoeuvre pair covers both
+    motion_model: "imm"  # motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model of constant-velocity models) (one of cv, imm)
+    imm_accel_noise_variances: [1e-05, 0.01]  # imm: acceleration noise variance of each model (a steady leg, a manoeuvre) [m^2/s^4] (> 0, <= 10)
+    imm_mean_sojourn: [100.0, 40.0]  # imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt) [s] (> 0, <= 1000000)
+    imm_model_names: ["cv_steady", "cv_manoeuvre"]  # imm: name of each model (AuvStateEstimate.model_names, /diagnostics)

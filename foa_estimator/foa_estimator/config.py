@@ -70,7 +70,7 @@ class EstimatorConfig:
     # models with the process noises below (each FOA: mixing, per-model predict + depth + FOA
     # update through the method's updater, model probabilities from the FOA likelihoods,
     # moment-matched output). The initial batch fit keeps accel_noise_variance.
-    motion_model: str = "cv"
+    motion_model: str = "imm"
     # sigma_u_a^2 of each model [m^2/s^4]: a leg under speed/heading control (1e-5: 3 mm/s^2),
     # a manoeuvre (1e-2: 0.1 m/s^2 covers the centripetal v w of a survey AUV, 1.5-2 m/s at up
     # to 0.05 rad/s).

@@ -15,6 +15,7 @@ will not be (the same rule in both modes, so a replay gives what a live run give
 
 from __future__ import annotations
 
+import math
 import sys
 from collections import Counter
 
@@ -23,7 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from sensor_msgs.msg import NavSatFix
+from sensor_msgs.msg import NavSatFix, NavSatStatus
 
 from foa_common.conversions import enu_from_fix
 from foa_common.lockstep import LockstepParticipant, ns_to_time, time_to_ns
@@ -37,32 +38,33 @@ from foa_estimator.types import STATUS_LOST, STATUS_NAMES, DepthObservation, Foa
 from foa_interfaces.msg import AuvStateEstimate, DepthReport, FoaMeasurement
 
 PARAMS = (
-    Param("method", "iterated_ekf", "estimator", choices=METHODS),
-    Param("window_size", 8, "FOA measurements per window N", "", low=6, high=100),
-    Param("sound_speed", 1500.0, "nominal sound speed c0", "m/s", low=1000.0, high=2000.0),
-    Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c", "m/s", low=0.0, high=100.0),
-    Param("accel_noise_variance", 1e-4, "AUV acceleration noise variance the filter assumes", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True),
+    Param("method", "iterated_ekf", "estimator", choices=METHODS, basis="the consistent method (each FOA used once); the paper's rolling_sequential_ekf reuses each FOA N times and is over-confident (NEES), ekf is the iterated update without iterations"),
+    Param("window_size", 8, "FOA measurements per window N", "", low=6, high=100, basis="the paper's middle value (N in 6..10); 6 unknowns need >= 6 FOAs; the batch fit and the CRLB field use it, the filter itself does not depend on it"),
+    Param("sound_speed", 1500.0, "nominal sound speed c0", "m/s", low=1000.0, high=2000.0, basis="nominal sea-water sound speed; the physical range 1450-1550 m/s is covered by sound_speed_std"),
+    Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c", "m/s", low=0.0, high=100.0, basis="per-ping and seasonal variation of c around c0; its FOA term is ~100x below the GPS-velocity term, so the value matters little"),
+    Param("accel_noise_variance", 1e-4, "AUV acceleration noise variance the filter assumes", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, basis="an AUV on a leg under speed and heading control wanders ~0.01 m/s per ping interval; a turn is a manoeuvre (motion_model imm) not noise; measured on foreign bags (benchmarks/bench_estimator.py)"),
     Param("init_accel_noise_variance", 0.0, "AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance)", "m^2/s^4", low=0.0, high=10.0),
-    Param("gate_probability", 0.9999, "NIS gate probability (chi-square, 1 dof)", "", low=0.5, high=0.999999),
-    Param("search_radius", 600.0, "initial search radius around the USV", "m", low=10.0, high=10000.0),
-    Param("search_grid_step", 10.0, "initial search grid step", "m", low=0.5, high=500.0),
-    Param("tracking_max_position_std", 10.0, "horizontal position std above which the status stays INITIALIZING", "m", low=0.1, high=1e4),
-    Param("max_position_std", 1000.0, "an estimate less certain than this (horizontal std) is not published as a position: status LOST", "m", low=1.0, high=1e6),
-    Param("max_jump", 1000.0, "a jump beyond this plus the search speed x time is not published: status LOST, re-initialise", "m", low=1.0, high=1e6),
-    Param("max_hypotheses", 4, "modes (mirror solutions) carried at once", "", low=1, high=16),
+    Param("gate_probability", 0.9999, "NIS gate probability (chi-square, 1 dof)", "", low=0.5, high=0.999999, basis="a 3.9-sigma gate: rejects outliers, lets through 1 in 10^4 good FOAs"),
+    Param("search_radius", 600.0, "initial search radius around the USV", "m", low=10.0, high=10000.0, basis="the acoustic range of a modem-class link at 10-15 kHz; the AUV must be within it to be heard"),
+    Param("search_grid_step", 10.0, "initial search grid step", "m", low=0.5, high=500.0, basis="finer than the basin of attraction of the local fit at the ranges the search covers"),
+    Param("tracking_max_position_std", 10.0, "horizontal position std above which the status stays INITIALIZING", "m", low=0.1, high=1e4, basis="TRACKING means metre-level: a 10 m horizontal std, about the spread of a good window's CRLB at 100-300 m"),
+    Param("max_position_std", 1000.0, "an estimate less certain than this (horizontal std) is not published as a position: status LOST", "m", low=1.0, high=1e6, basis="beyond the search radius the estimate says nothing the search region did not"),
+    Param("max_jump", 1000.0, "a jump beyond this plus the search speed x time is not published: status LOST, re-initialise", "m", low=1.0, high=1e6, basis="no AUV moves a kilometre beyond its speed between two FOAs; such a jump is a broken filter"),
+    Param("max_hypotheses", 4, "modes (mirror solutions) carried at once", "", low=1, high=16, basis="the left/right and fore/aft mirrors of a symmetric geometry, and their combination"),
     Param("prior_mean", [0.0], "optional prior [x y z vx vy vz] in enu ([0.0] = none)", "m, m/s"),
     Param("prior_covariance", [0.0], "diagonal of the prior's covariance ([0.0] = none)", "m^2, m^2/s^2"),
-    Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
-    Param("gps_max_gap", 0.0, "GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval)", "s", low=0.0, high=60.0),
-    Param("gps_max_extrapolation", 0.0, "extrapolate the USV state at most this far past the last GPS sample (0: 1.5 x the measured GPS interval)", "s", low=0.0, high=60.0),
-    Param("gps_max_lead", 10.0, "an FOA stamped more than this after the newest GPS sample is a clock error: rejected", "s", low=0.0, high=3600.0, low_exclusive=True),
-    Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True),
-    Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True),
+    Param("datum", [0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix (its altitude taken as the sea surface), logged", "deg, deg, m", basis="the enu origin is the user's choice; without one, the first fix makes a frame near the data (never a datum of our simulator's)"),
+    Param("max_datum_distance", 20000.0, "GPS fixes farther than this from the datum are refused (the enu plane leaves the sea surface by d^2 / 2R: 31 m at 20 km; a wrong datum)", "m", low=1.0, high=1e7, basis="the enu plane departs from the sea surface by d^2/2R, 31 m at 20 km: beyond, depth and z no longer agree"),
+    Param("gps_max_gap", 0.0, "GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval)", "s", low=0.0, high=60.0, basis="measured, not assumed: 3 GPS intervals lets one sample drop out at any rate"),
+    Param("gps_max_extrapolation", 0.0, "extrapolate the USV state at most this far past the last GPS sample (0: 1.5 x the measured GPS interval)", "s", low=0.0, high=60.0, basis="measured: 1.5 GPS intervals, the wait for the next sample that never came"),
+    Param("gps_max_lead", 10.0, "an FOA stamped more than this after the newest GPS sample is a clock error: rejected", "s", low=0.0, high=3600.0, low_exclusive=True, basis="no driver delays a GPS sample by 10 s; an FOA that far ahead has a wrong clock"),
+    Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True, basis="a consumer GNSS receiver's horizontal error when the fix carries no covariance"),
+    Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True, basis="a consumer GNSS receiver's velocity error when the message carries no covariance"),
     Param("path_length", 1000, "poses kept in the published estimate path", "", low=1, high=1_000_000),
     Param("path_publish_every", 10, "publish the (growing) path every this many estimates; it is for display", "", low=1, high=1_000_000),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["auv_sim", "usv_sim"], "lockstep participants whose outputs this node reads"),
-    Param("step_period", 0.0, "lockstep step period of a simulation (0: ticks at any time, as in a replay; the estimator itself measures the ping interval from the stamps)", "s", low=0.0, high=600.0),
+    Param("step_period", 0.0, "lockstep step period of a simulation (0: ticks at any time, as in a replay; the estimator itself measures the ping interval from the stamps)", "s", low=0.0, high=600.0, basis="a replay (or a live vehicle) ticks at any time; only a lockstep simulation sets it, and the estimator measures the ping interval from the stamps whatever it is"),
     Param("diagnostics_period", 1.0, "period of /diagnostics, in every state", "s", low=0.01, high=3600.0),
     Param("foa_topic", "/usv/acoustic/foa", "FOA input"),
     Param("depth_topic", "/usv/acoustic/depth", "depth report input"),
@@ -71,7 +73,7 @@ PARAMS = (
     Param("estimate_topic", "/auv/estimate", "AuvStateEstimate output"),
     Param("odometry_topic", "/auv/estimate/odometry", "estimate as nav_msgs/Odometry"),
     Param("path_topic", "/auv/estimate/path", "estimate history as nav_msgs/Path"),
-    Param("motion_model", "cv", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model of constant-velocity models)", choices=MOTION_MODELS),
+    Param("motion_model", "imm", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model of constant-velocity models)", choices=MOTION_MODELS, basis="measured on foreign bags (benchmarks/compare_motion_models.py, 15 straight-leg bags): imm's second-half RMSE is 0.6-1.4 x the posterior CRLB, cv's (1e-4) 1.0-8.4 x; a real AUV's noise is unknown, the steady/manoeuvre pair covers both"),
     Param("imm_accel_noise_variances", [1e-5, 1e-2], "imm: acceleration noise variance of each model (a steady leg, a manoeuvre)", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1),
     Param("imm_mean_sojourn", [100.0, 40.0], "imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt)", "s", low=0.0, high=1e6, low_exclusive=True, min_length=1),
     Param("imm_model_names", ["cv_steady", "cv_manoeuvre"], "imm: name of each model (AuvStateEstimate.model_names, /diagnostics)", min_length=1),
@@ -112,6 +114,12 @@ class EstimatorNode(Node):
         self.tracker = FoaTracker(config_from_params(p))
         self.counters: Counter = Counter()
         self.association = GpsAssociator(p["gps_max_gap"], p["gps_max_extrapolation"], p["gps_max_lead"])
+        datum = list(p["datum"])
+        if len(datum) not in (1, 3) or (len(datum) == 1 and datum[0] != 0.0) or not all(math.isfinite(v) for v in datum) \
+                or (len(datum) == 3 and not (-90.0 <= datum[0] <= 90.0 and -180.0 <= datum[1] <= 360.0)):
+            raise ParameterError(f"parameter 'datum' refused: {datum} is not [lat deg, lon deg, alt m] "
+                                 "(or [0.0]: the first GPS fix)")
+        self._datum_value = datum if len(datum) == 3 else None
         self.lockstep = LockstepParticipant(
             self, self.get_name(), self._on_step, step_period_ns=round(p["step_period"] * 1e9),
             same_step_upstream=p["lockstep_upstream"], enabled=p["lockstep"], bus=bus)
@@ -138,11 +146,29 @@ class EstimatorNode(Node):
         self.get_logger().warn(f"rejected input: {reason} {detail} (total {self.counters[reason]})",
                                throttle_duration_sec=5.0)
 
+    def _datum(self, msg: NavSatFix):
+        """The enu origin: the parameter, or (unset) this first usable fix, logged once."""
+        if self._datum_value is None:
+            self._datum_value = [float(msg.latitude), float(msg.longitude), float(msg.altitude)]
+            self.get_logger().info(f"datum not set: the enu frame is centred at the first GPS fix "
+                                   f"{self._datum_value} (set the datum parameter to choose it)")
+        return self._datum_value
+
     def _on_fix(self, msg: NavSatFix):
         t = time_to_ns(msg.header.stamp) * 1e-9
-        position, reason = enu_from_fix(msg, self.params["datum"])
+        if msg.status.status < NavSatStatus.STATUS_FIX:
+            return self._reject("gps_no_fix")
+        if not all(math.isfinite(v) for v in (msg.latitude, msg.longitude, msg.altitude)):
+            return self._reject("gps_fix_nonfinite")
+        datum = self._datum(msg)
+        position, reason = enu_from_fix(msg, datum)
         if position is None:
             return self._reject(reason)
+        if np.linalg.norm(position) > self.params["max_datum_distance"]:
+            self.get_logger().error(
+                f"GPS fix {np.linalg.norm(position) / 1000:.0f} km from the datum {datum}: refused; set the "
+                "estimator's datum parameter near the operating area", throttle_duration_sec=10.0)
+            return self._reject("gps_fix_far_from_datum")
         cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
         if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(cov))
                 or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0)):
@@ -273,6 +299,8 @@ class EstimatorNode(Node):
         values = [KeyValue(key="estimates_published", value=str(self.estimates_published))]
         interval = self.tracker.ping_interval()
         values.append(KeyValue(key="ping_interval_s", value="unknown" if interval is None else f"{interval:.3f}"))
+        values.append(KeyValue(key="datum", value="first GPS fix (none yet)" if self._datum_value is None
+                               else str(self._datum_value)))
         values += [KeyValue(key=f"model_probability.{name}", value=f"{prob:.4f}")
                    for name, prob in zip(*self.tracker.model_probabilities())]
         values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.all_counters().items())]

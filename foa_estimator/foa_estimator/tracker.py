@@ -146,10 +146,12 @@ class FoaTracker:
 
     # ---- input validation ---------------------------------------------------------------
     def _valid_foa(self, obs: FoaObservation) -> bool:
-        arrays = (obs.usv_position, obs.usv_velocity, obs.usv_position_cov, obs.usv_velocity_cov)
-        scalars = (obs.time, obs.frequency, obs.carrier_frequency, obs.variance)
-        # One sum per array: finite only if every entry is.
-        if not all(math.isfinite(v) for v in scalars) or not all(math.isfinite(float(a.sum())) for a in arrays):
+        # One sum of every number of the observation: finite only if every entry is.
+        try:
+            finite = math.isfinite(float(obs.packed.sum()))
+        except (ValueError, TypeError):
+            finite = False
+        if not finite:
             self.counters["foa_nonfinite"] += 1
             return False
         if obs.variance < 0:
@@ -580,12 +582,9 @@ class FoaTracker:
         w = self.window
         now = w[-1].time
         m = self.updater.model
-        ok, info = compiled.window_information(
-            x, np.array([o.time - now for o in w]), np.array([o.usv_position for o in w]),
-            np.array([o.usv_velocity for o in w]), np.array([o.carrier_frequency for o in w]), m.sound_speed,
-            m.model_delay, np.array([o.variance for o in w]), np.array([o.usv_velocity_cov for o in w]),
-            np.array([o.usv_position_cov for o in w]), m.sound_speed_std ** 2, m.k_e_db, m.path_loss_exponent,
-            m.reference_distance, m.min_variance)
+        ok, info = compiled.window_information_packed(
+            x, np.stack([o.packed for o in w]), now, m.sound_speed, m.model_delay, m.sound_speed_std ** 2, m.k_e_db,
+            m.path_loss_exponent, m.reference_distance, m.min_variance)
         if not ok:
             return np.full(STATE_DIM, -1.0)
         newest = self._newest_depth(now)

@@ -6,6 +6,7 @@ USV clock (the message stamps), positions and velocities in `enu`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Optional
@@ -29,6 +30,14 @@ class FoaObservation:
     usv_position_cov: np.ndarray   # (3, 3) [m^2]
     usv_velocity_cov: np.ndarray   # (3, 3) [m^2/s^2]
     sequence: int = -1             # ping sequence (for duplicate detection)
+
+    @functools.cached_property
+    def packed(self) -> np.ndarray:
+        """Everything numeric in one row (28,): time, frequency, f0, variance, p_s (3), v_s (3),
+        Cov(v_s) (9), Cov(p_s) (9); for the compiled window code (one array per window)."""
+        return np.concatenate([[self.time, self.frequency, self.carrier_frequency, self.variance],
+                               np.ravel(self.usv_position), np.ravel(self.usv_velocity),
+                               np.ravel(self.usv_velocity_cov), np.ravel(self.usv_position_cov)]).astype(float)
 
 
 @dataclass(frozen=True)

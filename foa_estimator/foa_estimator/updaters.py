@@ -63,27 +63,52 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
         return 1, x_prior, P_prior, nis, S0
     # Gauss-Newton on J(x) = (x - x_prior)' P_prior^-1 (x - x_prior) + (z - g(x))^2 / R with
     # backtracking: a step that does not lower J (the linearisation failing far from x) is
-    # halved until it does, so an iterate never makes the fit worse. x: the accepted iterate;
-    # g_i, h_i, R_i: the model there.
+    # halved until it does, so an iterate never makes the fit worse. Every iterate is
+    # x_prior + P_prior v, so the prior term is v' P_prior v (no inverse). x: the accepted
+    # iterate; g_i, h_i, R_i: the model there.
+    n = 6
     x = x_prior.copy()
+    v = np.zeros(n)
     g_i, h_i, R_i = g, h.copy(), R
     J = (z - g) ** 2 / R
-    h_c = np.empty(6)
+    h_c = np.empty(n)
+    Ph = np.empty(n)
+    x_try = np.empty(n)
+    v_try = np.empty(n)
     for it in range(iterations):
-        innovation = z - g_i - h_i @ (x_prior - x)
-        x_gn, _, _ = compiled.joseph_update(x_prior, P_prior, innovation, h_i, R_i)
-        if not np.all(np.isfinite(x_gn)):
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += P_prior[a, b] * h_i[b]
+            Ph[a] = acc
+        S_i = R_i
+        dx = 0.0
+        for a in range(n):
+            S_i += h_i[a] * Ph[a]
+            dx += h_i[a] * (x_prior[a] - x[a])
+        c = (z - g_i - dx) / S_i            # x_gn = x_prior + P h_i c, v_gn = h_i c
+        if not np.isfinite(c):
             break
         accepted = False
         alpha = 1.0
+        J_try = J
+        g_t, R_t = g_i, R_i
         for _ in range(6):
-            x_try = x + alpha * (x_gn - x)
+            for a in range(n):
+                v_try[a] = v[a] + alpha * (h_i[a] * c - v[a])
+            for a in range(n):
+                acc = 0.0
+                for b in range(n):
+                    acc += P_prior[a, b] * v_try[b]
+                x_try[a] = x_prior[a] + acc
             status, g_t, R_t = compiled.foa_measurement(x_try, 0.0, p_s, v_s, f0, c0, model_delay, given_variance,
                                                         cov_v, cov_p, sound_speed_var, k_e_db, beta, l0,
                                                         min_variance, h_c)
             if status == compiled.OK:
-                d = x_try - x_prior
-                J_try = d @ np.linalg.solve(P_prior, d) + (z - g_t) ** 2 / R_t
+                prior_term = 0.0
+                for a in range(n):
+                    prior_term += v_try[a] * (x_try[a] - x_prior[a])
+                J_try = prior_term + (z - g_t) ** 2 / R_t
                 if J_try <= J:
                     accepted = True
                     break
@@ -91,7 +116,9 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
         if not accepted:
             break
         step = np.max(np.abs(x_try - x))
-        x, J = x_try, J_try
+        x = x_try.copy()
+        v = v_try.copy()
+        J = J_try
         g_i, R_i = g_t, R_t
         h_i = h_c.copy()
         if step < 1e-9:

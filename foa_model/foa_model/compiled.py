@@ -178,32 +178,57 @@ def make_pd(P, floor):
 @njit(cache=True)
 def joseph_update(x, P, innovation, h, R):
     """The one scalar Kalman update in Joseph form: returns (x+, P+, S).
-    P+ = (I - K h) P (I - K h)' + R K K', K = P h / S, S = h P h' + R."""
+    P+ = (I - K h) P (I - K h)' + R K K', K = P h / S, S = h P h' + R.
+    Plain loops: for 6x6 they beat BLAS calls by their call overhead."""
     n = x.shape[0]
-    Ph = P @ h
-    S = h @ Ph + R
+    Ph = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += P[i, j] * h[j]
+        Ph[i] = acc
+    S = R
+    for i in range(n):
+        S += h[i] * Ph[i]
     K = Ph / S
     x_new = x + K * innovation
-    A = np.eye(n) - np.outer(K, h)
-    P_new = A @ P @ A.T + R * np.outer(K, K)
+    # (I - K h) P (I - K h)' = P - K (hP) - (Ph) K' + K (hPh) K' ; hP = Ph' (P symmetric in
+    # exact arithmetic, but use the rows as they are for the Joseph form's robustness).
+    hP = np.zeros(n)
+    for j in range(n):
+        acc = 0.0
+        for i in range(n):
+            acc += h[i] * P[i, j]
+        hP[j] = acc
+    hPh = S - R
+    P_new = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):      # the upper triangle, mirrored: exactly symmetric
+            value = P[i, j] - K[i] * hP[j] - Ph[i] * K[j] + K[i] * K[j] * (hPh + R)
+            P_new[i, j] = value
+            P_new[j, i] = value
     return x_new, P_new, S
 
 
 @njit(cache=True)
 def cv_predict(x, P, dt, accel_variance):
     """Constant-velocity prediction over dt: Phi x, Phi P Phi' + Q (eq. 6 with |dt|)."""
-    n = 6
     x_new = x.copy()
     for i in range(3):
         x_new[i] += dt * x[3 + i]
-    F = np.eye(n)
+    P_new = np.empty((6, 6))
+    # Phi P Phi' with Phi = [[I, dt I], [0, I]], block by block.
     for i in range(3):
-        F[i, 3 + i] = dt
+        for j in range(3):
+            pp, pv, vp, vv = P[i, j], P[i, 3 + j], P[3 + i, j], P[3 + i, 3 + j]
+            P_new[i, j] = pp + dt * (pv + vp) + dt * dt * vv
+            P_new[i, 3 + j] = pv + dt * vv
+            P_new[3 + i, j] = vp + dt * vv
+            P_new[3 + i, 3 + j] = vv
     a = abs(dt)
     q_pp = accel_variance * a ** 4 / 4.0
     q_pv = accel_variance * a ** 3 / 2.0
     q_vv = accel_variance * a ** 2
-    P_new = F @ P @ F.T
     for i in range(3):
         P_new[i, i] += q_pp
         P_new[i, 3 + i] += q_pv
@@ -299,3 +324,29 @@ def window_information(x, tau, p_s, v_s, f0, c0, model_delay, given, cov_v, cov_
             for j in range(6):
                 info[i, j] += hi * h[j]
     return True, info
+
+
+@njit(cache=True)
+def window_information_packed(x, rows, now, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance):
+    """window_information over packed FOA rows (K, 28): time, frequency, f0, variance, p_s,
+    v_s, Cov(v_s) row-major, Cov(p_s) row-major (foa_estimator.types.FoaObservation.packed)."""
+    K = rows.shape[0]
+    tau = np.empty(K)
+    p_s = np.empty((K, 3))
+    v_s = np.empty((K, 3))
+    f0 = np.empty(K)
+    given = np.empty(K)
+    cov_v = np.empty((K, 3, 3))
+    cov_p = np.empty((K, 3, 3))
+    for k in range(K):
+        tau[k] = rows[k, 0] - now
+        f0[k] = rows[k, 2]
+        given[k] = rows[k, 3]
+        for i in range(3):
+            p_s[k, i] = rows[k, 4 + i]
+            v_s[k, i] = rows[k, 7 + i]
+            for j in range(3):
+                cov_v[k, i, j] = rows[k, 10 + 3 * i + j]
+                cov_p[k, i, j] = rows[k, 19 + 3 * i + j]
+    return window_information(x, tau, p_s, v_s, f0, c0, model_delay, given, cov_v, cov_p, sound_speed_var, k_e_db,
+                              beta, l0, min_variance)
