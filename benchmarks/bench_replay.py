@@ -36,7 +36,8 @@ def main():
                                 depth_loss=0.2, usv_pattern="orbit", orbit_rate=0.03))
         factors, results = [], []
         for i in range(args.repeats):
-            result = replay(bag, pathlib.Path(tmp) / f"out{i}", ["-p", "accel_noise_variance:=1e-6", *EXTRA], progress=False)
+            result = replay(bag, pathlib.Path(tmp) / f"out{i}", ["-p", "accel_noise_variance:=1e-6", "-p",
+                                                                 "datum:=[36.80, -121.90, 0.0]", *EXTRA], progress=False)
             factors.append(result.sim_time / result.wall_time)
             results.append(result)
     median = statistics.median(factors)

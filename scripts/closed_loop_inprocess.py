@@ -27,6 +27,10 @@ from usv_sim.node import UsvSimNode  # noqa: E402
 PARTICIPANTS = ["auv_sim", "usv_sim", "estimator", "planner"]
 
 
+# The simulators' datum (usv_sim's default): the estimator's enu frame must be the same.
+SIM_DATUM = [36.80, -121.90, 0.0]
+
+
 def build(context, mode, steps, seed, case="case1"):
     def params(**kw):
         return [Parameter(k, value=v) for k, v in kw.items()]
@@ -36,7 +40,8 @@ def build(context, mode, steps, seed, case="case1"):
         AuvSimNode(context=context, parameter_overrides=params(seed=seed, case=case, accel_noise_variance=1e-6)),
         UsvSimNode(context=context, parameter_overrides=params(seed=seed, command_upstream="planner",
                                                                gps_velocity_std=0.02, gps_horizontal_std=0.5)),
-        EstimatorNode(context=context, parameter_overrides=params(lockstep=True, accel_noise_variance=1e-6)),
+        EstimatorNode(context=context, parameter_overrides=params(lockstep=True, accel_noise_variance=1e-6,
+                                                                  datum=SIM_DATUM)),
         PlannerNode(context=context, parameter_overrides=params(lockstep=True, mode=mode, seed=seed)),
     ]
 
