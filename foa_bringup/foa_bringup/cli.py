@@ -344,7 +344,28 @@ def _replay_into(args, out, remaps, parameters, view) -> int:
     if rejected:
         print("estimator counters: " + ", ".join(f"{k}={v}" for k, v in sorted(rejected.items())))
     print(_verdict(result.estimates, result.first_estimate_time, result.status_counts))
+    if not result.estimates:
+        why = _no_estimate_reason(result.counters, result.messages_played)
+        if why:
+            print(f"why: {why}")
     return 0 if result.estimates else 3
+
+
+def _no_estimate_reason(counters: dict, played) -> str:
+    """One line on why a replay made no estimate, from the estimator's counters."""
+    fixes = sum(v for k, v in played.items() if k.endswith("fix"))
+    far = counters.get("gps_fix_far_from_datum", 0)
+    if far and far >= 0.9 * max(fixes, 1):
+        return (f"{far} of {fixes} GPS fixes are farther from the datum than max_datum_distance: "
+                "set -p estimator.datum=[LAT,LON,ALT] near where the bag was recorded")
+    gps = {k: v for k, v in counters.items() if k.startswith("gps_") and v}
+    foa = {k: v for k, v in counters.items() if k.startswith("foa_") and v}
+    top = sorted({**gps, **foa}.items(), key=lambda kv: -kv[1])[:3]
+    if top:
+        return "most rejected inputs: " + ", ".join(f"{k}={v}" for k, v in top)
+    if counters.get("init_deferred") or counters.get("init_unobservable"):
+        return "the FOA windows never fixed the AUV state (the USV must manoeuvre: a straight track is unobservable)"
+    return ""
 
 
 def _run_config(args):
@@ -442,11 +463,11 @@ def cmd_metrics(args) -> int:
         run_tables = tables.from_bag(args.bag)
     except BagReadError as exc:
         print(f"foa metrics: {exc}", file=sys.stderr)
-        return 1
+        return 2
     if not len(run_tables.auv_truth.t):
         print(f"foa metrics: {args.bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
               file=sys.stderr)
-        return 1
+        return 2
     result = metrics.run_metrics(run_tables, limit)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
@@ -722,6 +743,12 @@ def main(argv=None) -> int:
     except (BadInput, ConfigError, IsolationError, ParameterError) as exc:
         print(f"foa {args.command}: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `foa info BAG | head`: the reader left; say nothing more (as a Unix tool does).
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

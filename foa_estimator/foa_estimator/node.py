@@ -215,7 +215,12 @@ class EstimatorNode(Node):
                 self.get_logger().debug(f"FOA at t={t:.3f}: USV state extrapolated")
             obs = FoaObservation(t, msg.frequency, msg.carrier_frequency, msg.frequency_variance, usv.position,
                                  usv.velocity, usv.position_cov, usv.velocity_cov, msg.ping_sequence)
+            self.tracker.last_refusal = ""
             estimate = self.tracker.add_foa(obs)
+            if self.tracker.last_refusal:
+                self.get_logger().warn(f"rejected input: {self.tracker.last_refusal} at t={t:.3f} (total "
+                                       f"{self.tracker.counters[self.tracker.last_refusal]})",
+                                       throttle_duration_sec=5.0)
             if estimate is not None:
                 self._publish(estimate, msg)
 

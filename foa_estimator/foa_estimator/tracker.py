@@ -104,6 +104,7 @@ class FoaTracker:
         self._consistency_limit = float(chi2.ppf(config.consistency_probability, config.consistency_window))
         self._merge_limit = float(chi2.ppf(0.99, STATE_DIM))
         self.counters: Counter = Counter()
+        self.last_refusal = ""                  # why the newest refused input was refused
         self.track_id = 0
         self.last_good: Optional[Estimate] = None
         self.reset()
@@ -145,6 +146,11 @@ class FoaTracker:
         return [o.time for o in self.window] + [o.time for o in self._pool]
 
     # ---- input validation ---------------------------------------------------------------
+    def _refuse(self, reason: str) -> bool:
+        self.counters[reason] += 1
+        self.last_refusal = reason
+        return False
+
     def _valid_foa(self, obs: FoaObservation) -> bool:
         # One sum of every number of the observation: finite only if every entry is.
         try:
@@ -152,18 +158,14 @@ class FoaTracker:
         except (ValueError, TypeError):
             finite = False
         if not finite:
-            self.counters["foa_nonfinite"] += 1
-            return False
+            return self._refuse("foa_nonfinite")
         if obs.variance < 0:
-            self.counters["foa_negative_variance"] += 1
-            return False
+            return self._refuse("foa_negative_variance")
         if obs.carrier_frequency <= 0 or obs.frequency <= 0:
-            self.counters["foa_nonpositive_frequency"] += 1
-            return False
+            return self._refuse("foa_nonpositive_frequency")
         if abs(obs.frequency / obs.carrier_frequency - 1.0) > 0.05:
             # Over 5 % Doppler needs 75 m/s radial speed: not a vehicle, a wrong unit or carrier.
-            self.counters["foa_implausible_doppler"] += 1
-            return False
+            return self._refuse("foa_implausible_doppler")
         return True
 
     def add_depth(self, obs: DepthObservation) -> bool:
