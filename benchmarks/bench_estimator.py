@@ -100,9 +100,17 @@ def foreign_accuracy(seeds, context):
     print(f"RMSE/PCRLB over all: median {statistics.median(ratios):.2f}, max {max(ratios):.2f} (target <= 1.5)")
 
 
-def update_times(method, steps=200):
+def update_times(method, steps=200, motion_model="cv", repeats=3):
+    """add_foa wall times in steady state (after the batch phase), `repeats` fresh trackers."""
     foas, depths, _ = Scenario(steps=steps, seed=1, usv_pattern="orbit", **NOISE).run()
-    tracker = FoaTracker(EstimatorConfig(motion_model="cv", method=method, accel_noise_variance=1e-6))
+    times = []
+    for _ in range(repeats):
+        times += _update_times_once(method, motion_model, foas, depths)
+    return times, foas, None
+
+
+def _update_times_once(method, motion_model, foas, depths):
+    tracker = FoaTracker(EstimatorConfig(motion_model=motion_model, method=method, accel_noise_variance=1e-6))
     times = []
     for foa in foas:
         for d in depths:
@@ -113,7 +121,7 @@ def update_times(method, steps=200):
         tracker.add_foa(foa)
         if steady:
             times.append(time.perf_counter() - start)
-    return times, foas, tracker
+    return times
 
 
 def filterpy_times(foas):
@@ -189,8 +197,12 @@ def main():
             baseline = statistics.median(filterpy_times(foas))
             print(f"FilterPy ExtendedKalmanFilter.update (same problem): median {baseline * 1e3:.3f} ms")
         med = statistics.median(t)
-        print(f"{method}: add_foa median {med * 1e3:.3f} ms over {len(t)} FOAs, {med / baseline:.1f} x FilterPy's "
+        print(f"{method} (cv): add_foa median {med * 1e3:.3f} ms over {len(t)} FOAs, {med / baseline:.1f} x FilterPy's "
               f"update" + (f" (target <= 0.15 ms: ratio {med / 0.15e-3:.2f})" if method == "iterated_ekf" else ""))
+    t, _, _ = update_times("iterated_ekf", motion_model="imm")
+    med_imm = statistics.median(t)
+    print(f"iterated_ekf + imm (the node's default, 2 models): add_foa median {med_imm * 1e3:.3f} ms, "
+          f"{med_imm / baseline:.1f} x FilterPy's update")
     low, high = chi2.ppf([0.025, 0.975], 6 * args.runs) / args.runs
     for method in METHODS:
         mean, initialised, first = nees(method, args.runs)
