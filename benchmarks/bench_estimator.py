@@ -100,6 +100,39 @@ def foreign_accuracy(seeds, context):
     print(f"RMSE/PCRLB over all: median {statistics.median(ratios):.2f}, max {max(ratios):.2f} (target <= 1.5)")
 
 
+FAULTS = {
+    "late_start": lambda d: fb.late_start(d, 0.5),
+    "time_jump": lambda d: fb.time_jump(d, 200, -100.0),
+    "gap": lambda d: fb.gap(d, 200, 3600.0),
+    "burst": lambda d: fb.burst(d, 200),
+    "future_stamp": lambda d: fb.future_stamp(d, 200),
+    "swap_pairs": lambda d: fb.swap_pairs(d, 200, 240),
+}
+
+
+def fault_recovery(context, cases=(("circle", 41), ("weave", 42))):
+    """Pings from the end of each fault to the first estimate whose covariance covers the
+    truth (3-dof, 99.7 %), and to the first TRACKING one that does."""
+    from foa_bringup.direct_replay import replay_direct
+    from test_estimator_foreign import COVER_3DOF, _nees, _scored
+
+    print("faults (defaults + datum): pings from the fault's end to a covering estimate / to TRACKING and covering")
+    for geometry, seed in cases:
+        base = fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, n_pings=400))
+        for name, fault in FAULTS.items():
+            data = fault(base)
+            end = data.faults[-1].ping + (40 if name == "swap_pairs" else 0)
+            with tempfile.TemporaryDirectory() as tmp:
+                bag = pathlib.Path(tmp) / "bag"
+                fb.write_bag(bag, data)
+                result = replay_direct(bag, {"datum": list(data.scenario.datum)}, context=context)
+            after = [r for r in _scored(result.estimates, data) if r[0] >= end]
+            covering = [r for r in after if r[1] != 3 and _nees(r) <= COVER_3DOF]
+            tracking = [r for r in covering if r[1] == 1]
+            print(f"  {geometry} #{seed} {name:12s} covering +{covering[0][0] - end if covering else None}, "
+                  f"tracking +{tracking[0][0] - end if tracking else None}")
+
+
 def update_times(method, steps=200, motion_model="cv", repeats=3):
     """add_foa wall times in steady state (after the batch phase), `repeats` fresh trackers."""
     foas, depths, _ = Scenario(steps=steps, seed=1, usv_pattern="orbit", **NOISE).run()
@@ -188,6 +221,7 @@ def main():
         rclpy.init(context=context, domain_id=101)
         try:
             foreign_accuracy(range(100, 100 + args.seeds), context)
+            fault_recovery(context)
         finally:
             rclpy.try_shutdown(context=context)
     baseline = None
