@@ -6,7 +6,9 @@ Prints, in one run:
    estimate, the first ping whose window of N FOAs is observable at the truth (window Fisher
    information full rank), their difference (target <= 20 pings), the second-half position
    RMSE over the posterior CRLB (target <= 1.5), the fraction of second-half estimates whose
-   covariance covers the truth (3-dof, 99.7 %);
+   covariance covers the truth (3-dof, 99.7 %); then, after each fault (late start, clock
+   jump -100 s, one-hour gap, 3000-FOA burst, a stamp in 2038, stamps swapped in pairs), the
+   pings to an estimate that covers the truth again and to TRACKING (target: within 30 pings);
 2. the median time of `FoaTracker.add_foa` in steady state per method, and of FilterPy's
    `ExtendedKalmanFilter.update` on the same 6-state FOA problem (same measurement function
    and Jacobian, compiled; FilterPy is a benchmark-only dependency, pinned), with the ratio
