@@ -22,10 +22,11 @@ nodes:
     accel_noise_variance: 1.0e-6     # m^2/s^4
   usv_sim: {}
   estimator:
-    # The closed-loop study (docs/results.md) was made with one constant-velocity model; the
-    # estimator's own default is the IMM (steady + manoeuvre models), which the manoeuvring-AUV
-    # work (issue 13) is to study in the loop.
-    motion_model: cv
+    # The estimator's default motion model, the IMM (steady + manoeuvre constant-velocity
+    # models), is used in the loop too: with one constant-velocity model at the 1e-2 below the
+    # estimate's std stays above the TRACKING bound and the planner never leaves its safe pattern
+    # (`foa run -p estimator.motion_model=cv`: position RMSE 48 m, diverged; imm: 5.9 m).
+    # accel_noise_variance then serves the initial batch phase and `motion_model: cv`.
     # The filter's process noise must cover the AUV's manoeuvres, not only its noise: the
     # tightest scripted turn (case4: 2 m/s at 0.05 rad/s) is a 0.1 m/s^2 lateral acceleration,
     # so sigma_u_a^2 = (0.1 m/s^2)^2. With the paper-like 1e-6 the filter is over-confident in
