@@ -201,10 +201,14 @@ def _parse_record(op, rec, scan: McapScan, with_messages: bool) -> None:
         scan.metadata[name] = _string_map(rec, o)
 
 
-def _read_chunk(data, off, length, with_messages) -> McapScan:
-    """The records of the chunk record at `off`, checked (CRC where written, sizes, parse)."""
+def _read_chunk(data, off, length, with_messages, require_crc=False) -> McapScan:
+    """The records of the chunk record at `off`, checked (CRC where written, sizes, parse).
+    require_crc: refuse a chunk without a CRC (a resync candidate: bytes inside a damaged chunk
+    can look like a chunk header; only a matching CRC tells a real chunk from them)."""
     rec = memoryview(data)[off + 9:off + 9 + length]
     _, _, usize, crc = struct.unpack_from("<QQQI", rec, 0)
+    if require_crc and not crc:
+        raise _Damaged("no CRC: not trusted as a resync point")
     compression, o = _string(rec, 28)
     (n,) = struct.unpack_from("<Q", rec, o)
     if o + 8 + n > len(rec):
@@ -260,7 +264,7 @@ def scan_mcap(path, with_messages: bool = True) -> McapScan:
             if length < 40 or pos + 9 + length > size:
                 continue
             try:
-                return pos, _read_chunk(data, pos, length, with_messages)
+                return pos, _read_chunk(data, pos, length, with_messages, require_crc=True)
             except _ERRORS:
                 continue
 
