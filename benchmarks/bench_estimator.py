@@ -102,21 +102,11 @@ def foreign_accuracy(seeds, context):
     print(f"RMSE/PCRLB over all: median {statistics.median(ratios):.2f}, max {max(ratios):.2f} (target <= 1.5)")
 
 
-FAULTS = {
-    "late_start": lambda d: fb.late_start(d, 0.5),
-    "time_jump": lambda d: fb.time_jump(d, 200, -100.0),
-    "gap": lambda d: fb.gap(d, 200, 3600.0),
-    "burst": lambda d: fb.burst(d, 200),
-    "future_stamp": lambda d: fb.future_stamp(d, 200),
-    "swap_pairs": lambda d: fb.swap_pairs(d, 200, 240),
-}
-
-
 def fault_recovery(context, cases=(("circle", 41), ("weave", 42))):
     """Pings from the end of each fault to the first estimate whose covariance covers the
     truth (3-dof, 99.7 %), and to the first TRACKING one that does."""
     from foa_bringup.direct_replay import replay_direct
-    from test_estimator_foreign import COVER_3DOF, _nees, _scored
+    from test_estimator_foreign import COVER_3DOF, FAULTS, _nees, _scored
 
     print("faults (defaults + datum): pings from the fault's end to a covering estimate / to TRACKING and covering")
     for geometry, seed in cases:
