@@ -17,6 +17,7 @@ Run with the workspace sourced.
 
 import argparse
 import math
+import pathlib
 import statistics
 import time
 
@@ -56,6 +57,19 @@ def main():
           f"{cfg.pso.particles} particles x {cfg.pso.iterations} iterations): median {med * 1e3:.1f} ms "
           f"over {args.steps} steps (target <= 20 ms: ratio {med / 0.020:.2f}; the paper reports ~200 ms)")
 
+    # pyswarms configures logging at import and at every optimiser built: a file handler on
+    # ./report.log (empty, left in whatever folder this runs from) unless LOG_CFG names a
+    # config. Ours keeps logging as it is.
+    import atexit
+    import os
+    import shutil
+    import tempfile
+
+    tmp = tempfile.mkdtemp(prefix="bench_planner_")
+    atexit.register(shutil.rmtree, tmp, True)
+    log_cfg = pathlib.Path(tmp) / "pyswarms_logging.yaml"
+    log_cfg.write_text("version: 1\ndisable_existing_loggers: false\n")
+    os.environ["LOG_CFG"] = str(log_cfg)
     import pyswarms as ps
 
     K = cfg.cost.horizon + 1

@@ -3,7 +3,7 @@
 <package format="3">
   <name>foa_bringup</name>
   <version>0.1.0</version>
-  <description>The `foa` command of the FOA navigation stack: closed-loop runs (graph, processes, fast path) with the recorder, bag replay, repair and info, metrics, figures, sweeps and the report.</description>
+  <description>The `foa` command of the FOA navigation stack, its runtime: closed-loop runs (graph, processes, fast path) with the recorder, bag replay, repair and info, and the live view. Other packages add subcommands and a post-run hook through entry points (foa_analysis: metrics, figures, sweeps, the report).</description>
   <maintainer email="maintainers@foa-nav.org">FOA navigation maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -23,13 +23,10 @@
   <exec_depend>foa_planner</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-foxglove-sdk</exec_depend>
   <exec_depend>python3-pymap3d</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer="FOA navigation maintainers",
     maintainer_email="maintainers@foa-nav.org",
-    description="The foa command: closed-loop runs, recording, replay, metrics, figures and sweeps.",
+    description="The foa command's runtime: closed-loop runs, recording, replay, repair, live view.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["foa = foa_bringup.cli:main"]},
 )

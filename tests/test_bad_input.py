@@ -16,7 +16,7 @@ READ_ONLY = "/proc/1/foa_out"          # cannot be created, even by root
 def inputs(tmp_path_factory):
     base = tmp_path_factory.mktemp("bad_input")
     from foa_bringup.bags import BagWriter
-    from foa_bringup.sweep import ROW_FIELDS
+    from foa_analysis.sweep import ROW_FIELDS
 
     # A bag whose FOA topic has another type (and a well-typed one beside it, unused).
     writer = BagWriter(base / "wrong_type_bag")

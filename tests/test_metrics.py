@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from foa_bringup import metrics
-from foa_bringup.tables import Commands, Estimates, PlannerTrace, RunTables, Trajectory
+from foa_analysis import metrics
+from foa_analysis.tables import Commands, Estimates, PlannerTrace, RunTables, Trajectory
 
 
 def _tables(est_offsets, cov_diag=1.0):

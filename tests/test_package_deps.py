@@ -1,6 +1,7 @@
 """Every package.xml lists what its code imports (as demo_nodes_py's tests check): each
 third-party or ROS module imported under <pkg>/<pkg>/ maps to a dependency key that the
-package.xml declares (depend, exec_depend or build_depend)."""
+package.xml declares (depend, exec_depend or build_depend); and the workspace packages import
+each other one way only (foa_analysis uses foa_bringup, never the reverse)."""
 
 import ast
 import re
@@ -44,3 +45,20 @@ def declared(package):
 def test_package_xml_declares_every_import(package):
     missing = sorted(KEYS.get(m, m) for m in imports(package) if KEYS.get(m, m) not in declared(package))
     assert not missing, f"{package}/package.xml does not declare: {missing}"
+
+
+def test_workspace_packages_import_each_other_without_a_cycle():
+    graph = {p: imports(p) & set(PACKAGES) for p in PACKAGES}
+    assert "foa_analysis" not in graph["foa_bringup"], "foa_bringup finds foa_analysis through entry points only"
+
+    def cycle_from(package, path):
+        if package in path:
+            return path[path.index(package):] + [package]
+        for dep in sorted(graph[package]):
+            found = cycle_from(dep, path + [package])
+            if found:
+                return found
+        return None
+
+    cycles = [c for c in (cycle_from(p, []) for p in PACKAGES) if c]
+    assert not cycles, f"import cycle between workspace packages: {' -> '.join(cycles[0])}"

@@ -1,9 +1,11 @@
 """`foa run` end to end: a short closed-loop run in one process and as separate OS processes
 record the same bag; the bag reopens with rosbags and with mcap-ros2-support, holds the config
 and seed, lost nothing; metrics and figures are written; bad input is refused with a reason;
-Ctrl-C leaves a complete, readable bag."""
+Ctrl-C leaves a complete, readable bag; without foa_analysis installed `foa run` still runs
+and records."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -49,6 +51,8 @@ def test_run_folder_and_summary(runs):
     out = inproc.stdout
     for label in ("position RMSE", "velocity RMSE", "USV MAS / MATR", "mean NEES", "steps", "real-time factor"):
         assert label in out, out
+    # --steps N: N steps after tick 0 (the lockstep's N + 1 ticks, as metrics.yaml counts them).
+    assert re.search(rf"^\s*steps\s+{STEPS}$", out, re.M), out
     result = yaml.safe_load((run / "metrics.yaml").read_text())
     assert result["recording"]["lost"] == {}
     assert result["steps"] == STEPS + 1
@@ -113,6 +117,31 @@ def test_plot_redraws_run_figures(runs):
     out = _foa("plot", str(run))
     assert out.returncode == 0, out.stderr
     assert (run / "figures" / "plan_view.png").stat().st_size > 10_000
+
+
+def test_run_without_foa_analysis_runs_and_records(tmp_path):
+    """foa_bringup alone (foa_analysis off the path): the run, its bag, config and recording
+    check, no metrics or figures, and none of the analysis subcommands."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in os.environ["PYTHONPATH"].split(os.pathsep) if f"{os.sep}foa_analysis{os.sep}" not in p))
+    # (from tmp_path: in the repository root its source folder would import as a namespace package)
+    probe = subprocess.run([sys.executable, "-c", "import foa_analysis"], env=env, cwd=tmp_path, capture_output=True)
+    assert probe.returncode != 0, "foa_analysis is still importable"
+    run = tmp_path / "r"
+    out = subprocess.run([sys.executable, "-m", "foa_bringup.cli", "run", "--steps", "8", "--seed", "4", "--out",
+                          str(run), "--no-progress"], env=env, cwd=tmp_path, capture_output=True, text=True,
+                         timeout=240)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert re.search(r"^\s*steps\s+8$", out.stdout, re.M) and "estimates / first at" in out.stdout, out.stdout
+    assert "verdict: " in out.stdout and "RMSE" not in out.stdout
+    result = yaml.safe_load((run / "metrics.yaml").read_text())
+    assert list(result) == ["steps", "sim_time", "wall_time", "real_time_factor", "interrupted", "recording",
+                            "node_counters"]
+    assert result["steps"] == 9 and result["recording"]["lost"] == {}
+    assert (run / "config.yaml").exists() and (run / "bag" / "bag.mcap").exists() and not (run / "figures").exists()
+    usage = subprocess.run([sys.executable, "-m", "foa_bringup.cli", "--help"], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=60)
+    assert "{run,replay,info,repair}" in usage.stdout, usage.stdout
 
 
 @pytest.mark.parametrize("args, message", [

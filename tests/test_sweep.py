@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from foa_bringup import sweep
+from foa_analysis import sweep
 
 GRID = ["--study", "trajectories", "--cases", "case1", "--modes", "linear_follow", "straight", "--runs", "4",
         "--duration", "60"]

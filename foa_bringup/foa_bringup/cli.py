@@ -2,12 +2,18 @@
 
   foa run       one closed-loop run (both sims, estimator, planner, clock, recorder) into a run folder
   foa replay    a recorded bag into the estimator
-  foa metrics   metrics of any bag with ground truth
   foa info      what a bag holds: topics, types, counts, duration, run config, seed
+  foa repair    rewrite a bag whose recorder was killed into a complete one
+
+and what other packages add through the `foa.commands` and `foa.post_run` entry points
+(foa_bringup.plugins); foa_analysis adds
+
+  foa metrics   metrics of any bag with ground truth
   foa plot      redraw the figures of a run folder or a sweep folder
   foa sweep     the paper's study: Monte Carlo over cases x trajectories, and the factor sweeps
-  foa repair    rewrite a bag whose recorder was killed into a complete one
   foa report    docs/results.md from a finished sweep
+
+and, after every `foa run`, the run's metrics (metrics.yaml, the summary) and figures.
 """
 
 from __future__ import annotations
@@ -79,12 +85,12 @@ def _add_ros_options(parser):
                         help="topic remapping, as with --ros-args -r; repeatable")
 
 
-def _add_domain_option(parser):
+def add_domain_option(parser):
     parser.add_argument("--domain-id", type=int, metavar="N",
                         help="DDS domain id to use (default: a free one of its own, whatever ROS_DOMAIN_ID says)")
 
 
-def _domain_lease(args, command):
+def domain_lease(args, command):
     """The DDS domain of this command: --domain-id N, else a free one of its own; held (a
     lock file) until released, so that no other foa command takes it meanwhile."""
     from foa_common.isolation import lease_domain
@@ -138,15 +144,20 @@ def _start_view(args, command, topics=None, datum=None):
     return view
 
 
-def _end_view(view, args, rc) -> None:
-    """After the command's verdict: --foxglove-hold (not after Ctrl-C), then the server stops."""
+def _with_view(args, command, body, topics=None, datum=None) -> int:
+    """body(view) -> exit code, with the live view of this command (view None without
+    --foxglove): started before, then after the body's verdict --foxglove-hold (not after
+    Ctrl-C), and the server stopped whatever happens."""
+    view = _start_view(args, command, topics=topics, datum=datum)
     if view is None:
-        return
+        return body(None)
     try:
+        rc = body(view)
         if view.failed:
             print(f"live view: was disabled ({view.failed})", file=sys.stderr)
         elif rc != 130:
             view.hold(args.foxglove_hold, say=lambda text: print(text, flush=True))
+        return rc
     finally:
         view.close()
 
@@ -294,15 +305,8 @@ def cmd_replay(args) -> int:
     out = pathlib.Path(args.out)
     if (out / "estimates").exists():
         raise BadInput(f"--out {out}: {out / 'estimates'} exists already: choose another folder")
-    view = _start_view(args, "replay", datum=parameters.get("datum", _estimator_default("datum")))
-    try:
-        rc = _replay_into(args, out, remaps, parameters, view)
-    except BaseException:
-        if view is not None:
-            view.close()
-        raise
-    _end_view(view, args, rc)
-    return rc
+    return _with_view(args, "replay", lambda view: _replay_into(args, out, remaps, parameters, view),
+                      datum=parameters.get("datum", _estimator_default("datum")))
 
 
 def _estimator_default(name):
@@ -317,7 +321,7 @@ def _replay_into(args, out, remaps, parameters, view) -> int:
     created = _make_out(out)
     lease = None
     try:
-        lease = _domain_lease(args, "replay")
+        lease = domain_lease(args, "replay")
         result = replay(args.bag, out, remaps, progress=not args.no_progress, domain_id=lease.domain_id,
                         parameters=parameters, live=view)
     except (ReplayStranger, ReplayInputError) as exc:
@@ -401,20 +405,13 @@ def cmd_run(args) -> int:
     if (out / "bag").exists():
         raise BadInput(f"--out {out}: {out / 'bag'} exists already: choose another folder")
     node_params = runconfig.node_parameters(cfg)
-    view = None
+    topics = datum = None
     if args.foxglove:
         from foa_bringup.live_view import run_topics
 
-        view = _start_view(args, "run", topics=run_topics(node_params),
-                           datum=node_params["estimator"].get("datum", _estimator_default("datum")))
-    try:
-        rc = _run_into(args, cfg, out, view)
-    except BaseException:
-        if view is not None:
-            view.close()
-        raise
-    _end_view(view, args, rc)
-    return rc
+        topics = run_topics(node_params)
+        datum = node_params["estimator"].get("datum", _estimator_default("datum"))
+    return _with_view(args, "run", lambda view: _run_into(args, cfg, out, view), topics=topics, datum=datum)
 
 
 def _run_into(args, cfg, out, view) -> int:
@@ -424,7 +421,7 @@ def _run_into(args, cfg, out, view) -> int:
     created = _make_out(out)
     lease = None
     try:
-        lease = _domain_lease(args, "run")
+        lease = domain_lease(args, "run")
         summary = execute(cfg, out, processes=args.processes, progress=not args.no_progress,
                           figures=not args.no_figures, chunk_size=args.chunk_size, domain_id=lease.domain_id,
                           live=view)
@@ -443,42 +440,13 @@ def _run_into(args, cfg, out, view) -> int:
             lease.release()
     print(f"run folder: {summary.out_dir}")
     print(summary_table(summary, cfg))
-    print(_verdict(summary.metrics.estimates, summary.metrics.first_estimate_time, summary.status_counts))
+    print(_verdict(summary.estimates, summary.first_estimate_time, summary.status_counts))
     if summary.lost:
         print(f"foa run: messages lost in recording: {summary.lost}", file=sys.stderr)
         return 1
     if summary.interrupted:
         return 130
-    return 0 if summary.metrics.estimates else 3
-
-
-def cmd_metrics(args) -> int:
-    import json
-
-    from foa_bringup import metrics, tables
-    from foa_bringup.bags import BagReadError, bag_custom_data
-
-    limit = args.final_error_limit
-    try:
-        run_tables = tables.from_bag(args.bag)
-    except BagReadError as exc:
-        print(f"foa metrics: {exc}", file=sys.stderr)
-        return 2
-    if not len(run_tables.auv_truth.t):
-        print(f"foa metrics: {args.bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
-              file=sys.stderr)
-        return 2
-    result = metrics.run_metrics(run_tables, limit)
-    if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
-    else:
-        for key, value in result.as_dict().items():
-            if not key.startswith("sse_"):
-                print(f"{key}: {value}")
-        seed = bag_custom_data(args.bag).get("seed")
-        if seed is not None:
-            print(f"seed (from the bag): {seed}")
-    return 0
+    return 0 if summary.estimates else 3
 
 
 def cmd_info(args) -> int:
@@ -530,27 +498,6 @@ def cmd_info(args) -> int:
     return 0
 
 
-def cmd_plot(args) -> int:
-    import pathlib
-
-    folder = pathlib.Path(args.folder)
-    if (folder / "bag").exists():
-        from foa_bringup import tables
-        from foa_bringup.plots import run_figures
-
-        paths = run_figures(tables.from_bag(folder / "bag"), folder / "figures", title=f"({folder.name})")
-    elif (folder / "runs.csv").exists():
-        from foa_bringup.sweep import draw_figures
-
-        paths = draw_figures(folder)
-    else:
-        print(f"foa plot: {folder} is neither a run folder (bag/) nor a sweep folder (runs.csv)", file=sys.stderr)
-        return 2
-    for path in paths:
-        print(path)
-    return 0
-
-
 def cmd_repair(args) -> int:
     import pathlib
 
@@ -577,67 +524,6 @@ def cmd_repair(args) -> int:
     return 0
 
 
-def cmd_sweep(args) -> int:
-    from foa_bringup import sweep
-
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if args.workers < 1:
-        raise BadInput(f"--workers {args.workers}: must be >= 1")
-    if args.limit is not None and args.limit < 1:
-        raise BadInput(f"--limit {args.limit}: must be >= 1")
-    try:
-        plan = sweep.build_plan(args.study, runs=args.runs, cases=args.cases, modes=args.modes,
-                                factors=args.factors, overrides=args.set, duration=args.duration,
-                                config=args.config)
-    except (ValueError, KeyError) as exc:
-        print(f"foa sweep: {exc}", file=sys.stderr)
-        return 2
-    from foa_common.isolation import IsolationError
-
-    lease = None
-    try:
-        if args.domain_id is not None:       # else every run leases a domain of its own
-            lease = _domain_lease(args, "sweep")
-        result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
-                                 progress=not args.no_progress, limit=args.limit, domain_id=args.domain_id)
-    except IsolationError as exc:
-        print(f"foa sweep: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"foa sweep: interrupted; {args.out}/runs.csv holds every finished run: run the same command "
-              "again to resume", file=sys.stderr)
-        return 130
-    finally:
-        if lease is not None:
-            lease.release()
-    print(f"{result.done} runs done ({result.skipped} already there), {result.failed} failed; "
-          f"wall {result.wall_time:.1f} s -> {args.out}")
-    if result.complete:
-        for path in sweep.finish(args.out, figures=not args.no_figures):
-            print(path)
-    return 0 if result.failed == 0 else 1
-
-
-def cmd_report(args) -> int:
-    import pathlib
-
-    from foa_bringup import report
-    from foa_bringup.sweep import completeness
-
-    if not (pathlib.Path(args.sweep) / "runs.csv").exists():
-        raise BadInput(f"{args.sweep} has no runs.csv (run foa sweep first)")
-    done, planned = completeness(args.sweep)
-    if planned is None:
-        raise BadInput(f"{args.sweep} has no plan.yaml: cannot tell whether the sweep is complete, so no "
-                       "conclusions are written")
-    if done < planned:
-        raise BadInput(f"{args.sweep} is incomplete: {done} of {planned} planned runs are done; no conclusions "
-                       "are written (run the same foa sweep command again to finish it)")
-    report.build(args.sweep, args.out)
-    print(f"wrote {args.out}")
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="foa", description="FOA-based AUV tracking from a USV: closed-loop runs, bag replay, metrics, "
@@ -646,7 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="one closed-loop run, recorded, with metrics and figures",
                          description="Run both simulators, the estimator, the planner, the lockstep clock and the "
                                      "recorder in sim time (one process by default) and write a run folder: the "
-                                     "MCAP bag, config.yaml, metrics.yaml and figures/.")
+                                     "MCAP bag, config.yaml, metrics.yaml and (with foa_analysis) figures/.")
     run.add_argument("--case", help="AUV case (case1..case5; default from the config: case1)")
     run.add_argument("--mode", help="USV trajectory: optimized, straight, linear_follow, sin_follow_1..3")
     run.add_argument("--seed", type=int, help="seed (default 0)")
@@ -662,7 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="MCAP chunk size: what a killed recorder can lose at most (default 256 KiB)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
-    _add_domain_option(run)
+    add_domain_option(run)
     _add_live_options(run)
     run.set_defaults(func=cmd_run)
 
@@ -679,15 +565,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-bag-params", action="store_true",
                      help="ignore the estimator parameters a foa run bag carries (default: use them)")
     _add_ros_options(rep)
-    _add_domain_option(rep)
+    add_domain_option(rep)
     _add_live_options(rep)
     rep.set_defaults(func=cmd_replay)
-
-    met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
-    met.add_argument("bag", help="rosbag2 bag folder or .mcap file")
-    met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
-    met.add_argument("--json", action="store_true", help="print JSON")
-    met.set_defaults(func=cmd_metrics)
 
     info = sub.add_parser("info", help="what a bag holds: topics, types, counts, duration, run config, seed",
                           description="Like `ros2 bag info`, plus the run config and seed of a foa run bag. "
@@ -695,40 +575,15 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file)")
     info.set_defaults(func=cmd_info)
 
-    plot = sub.add_parser("plot", help="redraw the figures of a run folder or a sweep folder")
-    plot.add_argument("folder")
-    plot.set_defaults(func=cmd_plot)
-
     rpr = sub.add_parser("repair", help="rewrite a bag whose recorder was killed into a complete bag")
     rpr.add_argument("bag", help="the damaged bag folder or .mcap file")
     rpr.add_argument("--out", required=True, help="new bag folder")
     rpr.set_defaults(func=cmd_repair)
 
-    swp = sub.add_parser("sweep", help="the paper's study (sections 5.1, 5.2) on the fast path",
-                         description="Monte Carlo runs (seeds 0..E-1 per cell) on the fast path, in parallel, "
-                                     "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
-    swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
-    swp.add_argument("--study", choices=("all", "trajectories", "factors"), default="all",
-                     help="cases x trajectories (5.1), factor sweeps (5.2), or both")
-    swp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs per cell E (default from sweep.yaml)")
-    swp.add_argument("--cases", nargs="+", help="subset of cases")
-    swp.add_argument("--modes", nargs="+", help="subset of trajectories")
-    swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
-    swp.add_argument("--duration", type=float, help="sim time per run [s]")
-    swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
-    swp.add_argument("--config", help="run config YAML")
-    swp.add_argument("--workers", type=int, default=1, help="local worker processes")
-    swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
-    swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
-    swp.add_argument("--no-progress", action="store_true")
-    swp.add_argument("--no-figures", action="store_true")
-    _add_domain_option(swp)
-    swp.set_defaults(func=cmd_sweep)
+    from foa_bringup.plugins import add_commands
 
-    rpt = sub.add_parser("report", help="docs/results.md from a finished sweep: the paper's claims, checked")
-    rpt.add_argument("sweep", help="sweep folder")
-    rpt.add_argument("--out", default="docs/results.md", help="markdown file (figures go to its folder's figures/)")
-    rpt.set_defaults(func=cmd_report)
+    add_commands(sub, builtin=set(sub.choices))
+
     return parser
 
 
@@ -752,4 +607,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Through the module's own name, so that the add-ons' `foa_bringup.cli.BadInput` is the one
+    # main() catches (under __main__ it would be a second copy of this module).
+    from foa_bringup.cli import main as _main
+
+    sys.exit(_main())

@@ -4,31 +4,39 @@ RUN_DIR/
   bag/            MCAP rosbag2 bag (bag.mcap + metadata.yaml): every topic, the config and seed
                   in its custom data and in an MCAP metadata record
   config.yaml     the resolved run config and every node's parameters
-  metrics.yaml    foa_bringup.metrics.RunMetrics, the recording check, wall time, real-time factor
-  figures/        plan_view.png, errors.png, planner_costs.png
+  metrics.yaml    steps, sim and wall time, real-time factor, the recording check, the nodes'
+                  counters; the post-run hooks' entries first (foa_analysis: `metrics`, the
+                  foa_analysis.metrics.RunMetrics of the run)
+  figures/        written by a post-run hook (foa_analysis: plan_view.png, errors.png,
+                  planner_costs.png)
+
+The post-run hooks are found through the `foa.post_run` entry points (foa_bringup.plugins).
 """
 
 from __future__ import annotations
 
+import math
 import pathlib
 from dataclasses import dataclass, field
 
 import yaml
 
-from foa_bringup import metrics, runconfig, tables
+from foa_bringup import plugins, runconfig
 
 
 @dataclass
 class RunSummary:
     out_dir: pathlib.Path
-    metrics: metrics.RunMetrics
-    steps: int
+    estimates: int
+    first_estimate_time: float      # stamp of the first estimate [s]; nan without one
+    steps: int                      # steps after tick 0 (the lockstep's ticks less tick 0)
     wall_time: float
     real_time_factor: float
     interrupted: bool
     lost: dict
     recorded: dict
     status_counts: dict = field(default_factory=dict)
+    analysis_rows: list = field(default_factory=list)   # the post-run hooks' summary rows
 
 
 def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
@@ -37,6 +45,7 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
     the bag is the same with or without it)."""
     from foa_bringup.bags import BagWriter
     from foa_bringup.graph import run_graph
+    from foa_bringup.replay import status_counts
 
     out_dir = pathlib.Path(out_dir)
     if (out_dir / "bag").exists():
@@ -55,37 +64,33 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
                             progress=progress, domain_id=domain_id)
     finally:
         writer.close()
-    run_tables = tables.from_messages(outcome.messages)
-    result = metrics.run_metrics(run_tables, cfg["run"]["divergence_error"])
+    finished = plugins.FinishedRun(cfg, out_dir, outcome.messages, figures)
+    analysis = [hook(finished) for hook in plugins.post_run_hooks()]
     rtf = outcome.sim_time / outcome.wall_time if outcome.wall_time > 0 else float("inf")
+    entries = {}
+    for part in analysis:
+        entries.update(part.metrics_yaml)
+    # "steps" counts the lockstep's ticks, tick 0 included (= the /clock messages).
     (out_dir / "metrics.yaml").write_text(yaml.safe_dump({
-        "metrics": result.as_dict(), "steps": outcome.steps_done, "sim_time": outcome.sim_time,
+        **entries, "steps": outcome.steps_done, "sim_time": outcome.sim_time,
         "wall_time": outcome.wall_time, "real_time_factor": rtf, "interrupted": outcome.interrupted,
         "recording": {"recorded": dict(writer.counts), "lost": outcome.lost},
         "node_counters": outcome.counters}, sort_keys=False))
-    if figures:
-        from foa_bringup.plots import run_figures
-
-        run_figures(run_tables, out_dir / "figures",
-                    title=f"({cfg['run']['case']}, {cfg['run']['mode']}, seed {cfg['run']['seed']})")
-    from foa_bringup.replay import status_counts
-
     estimates = [obj for topic, _, obj in outcome.messages if topic == "/auv/estimate"]
-    return RunSummary(out_dir, result, outcome.steps_done, outcome.wall_time, rtf, outcome.interrupted,
-                      outcome.lost, dict(writer.counts), status_counts(estimates))
+    first = estimates[0].header.stamp if estimates else None
+    return RunSummary(out_dir, len(estimates), first.sec + first.nanosec * 1e-9 if first else math.nan,
+                      max(outcome.steps_done - 1, 0), outcome.wall_time, rtf, outcome.interrupted,
+                      outcome.lost, dict(writer.counts), status_counts(estimates),
+                      [row for part in analysis for row in part.summary_rows])
 
 
 def summary_table(summary: RunSummary, cfg: dict) -> str:
-    m = summary.metrics
-    rows = [
-        ("case / trajectory / seed", f"{cfg['run']['case']} / {cfg['run']['mode']} / {cfg['run']['seed']}"),
-        ("position RMSE", f"{m.rmse_position:.2f} m"),
-        ("velocity RMSE", f"{m.rmse_velocity:.3f} m/s"),
-        ("USV MAS / MATR", f"{m.usv_mas:.2f} m/s / {m.usv_matr:.4f} rad/s"),
-        ("AUV MAS / MATR", f"{m.auv_mas:.2f} m/s / {m.auv_matr:.4f} rad/s"),
-        ("mean NEES 6-dof", f"{m.mean_nees6:.2f} (95% bounds {m.nees6_bounds[0]:.2f}..{m.nees6_bounds[1]:.2f})"),
-        ("estimates / first at", f"{m.estimates} / {m.first_estimate_time:.0f} s"),
-        ("diverged", "yes: " + m.divergence_reason if m.diverged else "no"),
+    """The printed summary: the run, the post-run hooks' rows (without any, the estimate
+    count), then steps, times and the recording check."""
+    rows = [("case / trajectory / seed", f"{cfg['run']['case']} / {cfg['run']['mode']} / {cfg['run']['seed']}")]
+    rows += summary.analysis_rows or [
+        ("estimates / first at", f"{summary.estimates} / {summary.first_estimate_time:.0f} s")]
+    rows += [
         ("steps", f"{summary.steps}" + (" (interrupted)" if summary.interrupted else "")),
         ("wall time / real-time factor", f"{summary.wall_time:.1f} s / {summary.real_time_factor:.0f}x"),
         ("messages recorded / lost", f"{sum(summary.recorded.values())} / "

@@ -13,8 +13,8 @@ import shutil
 import numpy as np
 from scipy import stats
 
-from foa_bringup.plots import MODE_LABELS
-from foa_bringup.sweep import aggregate, tables_of
+from foa_analysis.plots import MODE_LABELS
+from foa_analysis.sweep import aggregate, tables_of
 
 CASE_MATR_ORDER = ["case1", "case2", "case3", "case5", "case4"]   # increasing AUV MATR (auv_sim/config/cases.yaml)
 FACTOR_LABELS = {"depth": "AUV start depth [m]", "window_size": "window N", "loss": "depth packet loss P_l",
@@ -63,7 +63,7 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
              "comes from it. Runs use the fast path (the same node code as the ROS graph, without DDS; "
              "tests/test_fast_path.py shows both give identical messages). Each run: "
              "foa_bringup/config/run.yaml with the cell's settings, seed e = 0..E-1; sweep settings in "
-             "foa_bringup/config/sweep.yaml. RMSE pools the squared errors of every estimate of every run "
+             "foa_analysis/config/sweep.yaml. RMSE pools the squared errors of every estimate of every run "
              "of a cell (from the first estimate on); MAS/MATR are the USV's (eqs. 23-24).", ""]
     figures_dir = pathlib.Path(figures_dir) if figures_dir else out_path.parent / "figures"
     figures_dir.mkdir(parents=True, exist_ok=True)

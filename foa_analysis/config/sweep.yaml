@@ -1,6 +1,7 @@
 # Defaults of `foa sweep` (the study of the paper's sections 5.1 and 5.2, plus our estimator
-# comparison). Every run is the run config (run.yaml) with the cell's settings on top; run e
-# of a cell uses seed e (e = 0 .. runs-1), so a cell is reproducible and extendable.
+# comparison). Every run is the run config (foa_bringup/config/run.yaml) with the cell's
+# settings on top; run e of a cell uses seed e (e = 0 .. runs-1), so a cell is reproducible
+# and extendable.
 duration: 300.0             # sim time per run [s] (the run config's 600 s halved to fit the study in ~an hour)
 trajectories:               # section 5.1: cases x trajectories
   runs: 8                   # Monte Carlo runs per cell E

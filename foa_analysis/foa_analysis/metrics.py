@@ -125,7 +125,7 @@ class RunMetrics:
 
 
 def run_metrics(tables, final_error_limit: float = 50.0) -> RunMetrics:
-    """Metrics of one run from its tables (foa_bringup.tables.RunTables)."""
+    """Metrics of one run from its tables (foa_analysis.tables.RunTables)."""
     est, auv = tables.estimates, tables.auv_truth
     n = len(est.t)
     if n and len(auv.t):

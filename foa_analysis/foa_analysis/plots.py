@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from foa_bringup import metrics  # noqa: E402
+from foa_analysis import metrics  # noqa: E402
 
 MODE_LABELS = {"optimized": "Optimized", "straight": "Straight", "linear_follow": "LinearFollow",
                "sin_follow_1": "SinFollow 1", "sin_follow_2": "SinFollow 2", "sin_follow_3": "SinFollow 3"}

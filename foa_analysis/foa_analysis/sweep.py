@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from foa_bringup import metrics, runconfig
+from foa_analysis import metrics
+from foa_bringup import runconfig
 
 ROW_FIELDS = ["study", "cell", "case", "mode", "method", "factor", "value", "seed", "estimates",
               "first_estimate_time", "rmse_position", "rmse_velocity", "final_position_error", "mean_nees6",
@@ -47,7 +48,12 @@ class RunTask:
 
 
 def default_sweep_path() -> pathlib.Path:
-    return runconfig.default_config_path().with_name("sweep.yaml")
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return pathlib.Path(get_package_share_directory("foa_analysis")) / "config" / "sweep.yaml"
+    except Exception:   # running from the source tree
+        return pathlib.Path(__file__).resolve().parents[1] / "config" / "sweep.yaml"
 
 
 def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
@@ -109,7 +115,7 @@ def run_one(task: RunTask, domain_id=None):
     """One fast-path run: (row, trace arrays, wall time). Runs in a worker process, in a DDS
     domain of its own (or domain_id)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from foa_bringup import tables
+    from foa_analysis import tables
     from foa_bringup.graph import run_direct
 
     cfg = runconfig.apply_overrides(runconfig.load(task.config_path), list(task.overrides))
@@ -326,7 +332,7 @@ def finish(out, figures=True) -> list:
 
 def draw_figures(out, tabs=None) -> list:
     """The sweep's figures; tabs: tables_of(out), if the caller has read them already."""
-    from foa_bringup.plots import sweep_figures
+    from foa_analysis.plots import sweep_figures
 
     out = pathlib.Path(out)
     tabs = tables_of(out) if tabs is None else tabs

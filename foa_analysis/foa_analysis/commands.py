@@ -1,0 +1,171 @@
+"""The analysis subcommands of `foa` (metrics, plot, sweep, report), added to the command
+through the `foa.commands` entry points of foa_analysis/setup.py (foa_bringup.plugins): each
+add_NAME(subparsers) adds subcommand NAME, whose `func` runs it and returns its exit code.
+Bad input raises foa_bringup.cli.BadInput (one line on stderr, exit 2), as the built-in
+subcommands do."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from foa_bringup.cli import BadInput, add_domain_option, domain_lease
+
+
+def add_metrics(sub) -> None:
+    """`foa metrics BAG`."""
+    met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
+    met.add_argument("bag", help="rosbag2 bag folder or .mcap file")
+    met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
+    met.add_argument("--json", action="store_true", help="print JSON")
+    met.set_defaults(func=cmd_metrics)
+
+
+def add_plot(sub) -> None:
+    """`foa plot FOLDER`."""
+    plot = sub.add_parser("plot", help="redraw the figures of a run folder or a sweep folder")
+    plot.add_argument("folder")
+    plot.set_defaults(func=cmd_plot)
+
+
+def add_sweep(sub) -> None:
+    """`foa sweep --out DIR`."""
+    swp = sub.add_parser("sweep", help="the paper's study (sections 5.1, 5.2) on the fast path",
+                         description="Monte Carlo runs (seeds 0..E-1 per cell) on the fast path, in parallel, "
+                                     "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
+    swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
+    swp.add_argument("--study", choices=("all", "trajectories", "factors"), default="all",
+                     help="cases x trajectories (5.1), factor sweeps (5.2), or both")
+    swp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs per cell E (default from sweep.yaml)")
+    swp.add_argument("--cases", nargs="+", help="subset of cases")
+    swp.add_argument("--modes", nargs="+", help="subset of trajectories")
+    swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
+    swp.add_argument("--duration", type=float, help="sim time per run [s]")
+    swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
+    swp.add_argument("--config", help="run config YAML")
+    swp.add_argument("--workers", type=int, default=1, help="local worker processes")
+    swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
+    swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
+    swp.add_argument("--no-progress", action="store_true")
+    swp.add_argument("--no-figures", action="store_true")
+    add_domain_option(swp)
+    swp.set_defaults(func=cmd_sweep)
+
+
+def add_report(sub) -> None:
+    """`foa report SWEEP`."""
+    rpt = sub.add_parser("report", help="docs/results.md from a finished sweep: the paper's claims, checked")
+    rpt.add_argument("sweep", help="sweep folder")
+    rpt.add_argument("--out", default="docs/results.md", help="markdown file (figures go to its folder's figures/)")
+    rpt.set_defaults(func=cmd_report)
+
+
+def cmd_metrics(args) -> int:
+    import json
+
+    from foa_analysis import metrics, tables
+    from foa_bringup.bags import BagReadError, bag_custom_data
+
+    limit = args.final_error_limit
+    try:
+        run_tables = tables.from_bag(args.bag)
+    except BagReadError as exc:
+        print(f"foa metrics: {exc}", file=sys.stderr)
+        return 2
+    if not len(run_tables.auv_truth.t):
+        print(f"foa metrics: {args.bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
+              file=sys.stderr)
+        return 2
+    result = metrics.run_metrics(run_tables, limit)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        for key, value in result.as_dict().items():
+            if not key.startswith("sse_"):
+                print(f"{key}: {value}")
+        seed = bag_custom_data(args.bag).get("seed")
+        if seed is not None:
+            print(f"seed (from the bag): {seed}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    import pathlib
+
+    folder = pathlib.Path(args.folder)
+    if (folder / "bag").exists():
+        from foa_analysis import tables
+        from foa_analysis.plots import run_figures
+
+        paths = run_figures(tables.from_bag(folder / "bag"), folder / "figures", title=f"({folder.name})")
+    elif (folder / "runs.csv").exists():
+        from foa_analysis.sweep import draw_figures
+
+        paths = draw_figures(folder)
+    else:
+        print(f"foa plot: {folder} is neither a run folder (bag/) nor a sweep folder (runs.csv)", file=sys.stderr)
+        return 2
+    for path in paths:
+        print(path)
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from foa_analysis import sweep
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if args.workers < 1:
+        raise BadInput(f"--workers {args.workers}: must be >= 1")
+    if args.limit is not None and args.limit < 1:
+        raise BadInput(f"--limit {args.limit}: must be >= 1")
+    try:
+        plan = sweep.build_plan(args.study, runs=args.runs, cases=args.cases, modes=args.modes,
+                                factors=args.factors, overrides=args.set, duration=args.duration,
+                                config=args.config)
+    except (ValueError, KeyError) as exc:
+        print(f"foa sweep: {exc}", file=sys.stderr)
+        return 2
+    from foa_common.isolation import IsolationError
+
+    lease = None
+    try:
+        if args.domain_id is not None:       # else every run leases a domain of its own
+            lease = domain_lease(args, "sweep")
+        result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
+                                 progress=not args.no_progress, limit=args.limit, domain_id=args.domain_id)
+    except IsolationError as exc:
+        print(f"foa sweep: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"foa sweep: interrupted; {args.out}/runs.csv holds every finished run: run the same command "
+              "again to resume", file=sys.stderr)
+        return 130
+    finally:
+        if lease is not None:
+            lease.release()
+    print(f"{result.done} runs done ({result.skipped} already there), {result.failed} failed; "
+          f"wall {result.wall_time:.1f} s -> {args.out}")
+    if result.complete:
+        for path in sweep.finish(args.out, figures=not args.no_figures):
+            print(path)
+    return 0 if result.failed == 0 else 1
+
+
+def cmd_report(args) -> int:
+    import pathlib
+
+    from foa_analysis import report
+    from foa_analysis.sweep import completeness
+
+    if not (pathlib.Path(args.sweep) / "runs.csv").exists():
+        raise BadInput(f"{args.sweep} has no runs.csv (run foa sweep first)")
+    done, planned = completeness(args.sweep)
+    if planned is None:
+        raise BadInput(f"{args.sweep} has no plan.yaml: cannot tell whether the sweep is complete, so no "
+                       "conclusions are written")
+    if done < planned:
+        raise BadInput(f"{args.sweep} is incomplete: {done} of {planned} planned runs are done; no conclusions "
+                       "are written (run the same foa sweep command again to finish it)")
+    report.build(args.sweep, args.out)
+    print(f"wrote {args.out}")
+    return 0
