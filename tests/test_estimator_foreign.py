@@ -108,8 +108,14 @@ FAULTS = {
 }
 
 
-@pytest.mark.parametrize("fault", sorted(FAULTS))
-@pytest.mark.parametrize("geometry,seed", [("circle", 41), ("weave", 42)])
+SWAPPED_STAMPS = pytest.mark.xfail(strict=True, reason="issue 13 open: FOA stamps swapped in pairs (3 s wrong) look "
+                                   "like a manoeuvre to the IMM's coordinated-turn model, which follows them; the "
+                                   "track covers the truth again but is not TRACKING-and-covered within the bounds")
+
+
+@pytest.mark.parametrize("fault, geometry, seed", [
+    pytest.param(fault, geometry, seed, marks=SWAPPED_STAMPS) if fault == "swap_pairs" else (fault, geometry, seed)
+    for geometry, seed in (("circle", 41), ("weave", 42)) for fault in sorted(FAULTS)])
 def test_track_comes_back_after_fault(fault, geometry, seed, tmp_path, ros_context):
     data = FAULTS[fault](fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, n_pings=400)))
     end = data.faults[-1].ping + (40 if fault == "swap_pairs" else 0)

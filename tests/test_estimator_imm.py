@@ -1,10 +1,12 @@
 """The interacting multiple model (motion_model "imm", foa_estimator.imm): equal to the plain
-filter with one model, valid probabilities under gated FOAs, switching through a coordinated
-turn, and the model probabilities in the published AuvStateEstimate and on /diagnostics.
+filter with one model, valid probabilities under gated FOAs, switching to the coordinated-turn
+model through a turn and back, the error inside 3 sigma through 90 and 180 deg turns at turn
+rates the model was not set to, and the model probabilities and turn rate in the published
+AuvStateEstimate and on /diagnostics.
 
 Seeded, each test a few seconds. The turn truth: tests/scenario.py with auv_turn (a
-coordinated turn, auv_sim TurnProfile), an AUV at 2 m/s turning at 0.03 rad/s (centripetal
-0.06 m/s^2), the USV orbiting it at 80 m, FOA/sound-speed/GPS noise as in the consistency test.
+coordinated turn, auv_sim TurnProfile: the simulator's own kinematics), an AUV at 2 m/s, the
+USV orbiting it at 80 m, FOA/sound-speed/GPS noise as in the consistency test.
 """
 
 import dataclasses
@@ -23,14 +25,14 @@ from scenario import Scenario, feed
 T0 = 3.0
 PRE = 150.0          # straight before the turn [s] (the batch phase ends by ping ~25)
 RATE = 0.03          # turn rate [rad/s]
-SWITCH_PINGS = 6     # the manoeuvre model takes over (> 0.5) within this many pings of the turn's start
+SWITCH_PINGS = 6     # the turn and manoeuvre models take over (> 0.5) within this many pings of the turn's start
 BACK_PINGS = 10      # ... and the steady model (> 0.5) within this many pings of its end
 
 
-def _turn_case(degrees, seed=0):
-    duration = math.radians(degrees) / RATE
+def _turn_case(degrees, seed=0, rate=RATE):
+    duration = math.radians(degrees) / abs(rate)
     steps = int((PRE + duration + 90.0) / T0)
-    scenario = Scenario(steps=steps, seed=seed, auv_turn=((PRE, 0.0), (duration, RATE), (1e6, 0.0)), foa_noise=True,
+    scenario = Scenario(steps=steps, seed=seed, auv_turn=((PRE, 0.0), (duration, rate), (1e6, 0.0)), foa_noise=True,
                         sound_speed_std=1.0, gps_position_std=0.5, gps_velocity_std=0.02, auv_accel_variance=1e-6,
                         depth_loss=0.2, usv_pattern="orbit")
     foas, depths, truth = scenario.run()
@@ -45,37 +47,50 @@ def _run(config, foas, depths):
             if foa.time - T0 < d.time <= foa.time and d.sequence == foa.sequence:
                 tracker.add_depth(d)
         estimate = tracker.add_foa(foa)
-        rows.append((estimate, tracker.model_probabilities(), tracker.state.batch))
+        rows.append((estimate, tracker.model_probabilities(), tracker.state.batch, tracker.manoeuvre_probability(),
+                     tracker.turn_rate()))
     return tracker, rows
 
 
-@pytest.mark.parametrize("degrees", [90, 180])
-def test_turn_switches_to_the_manoeuvre_model_and_back(degrees):
-    foas, depths, truth, start, end = _turn_case(degrees)
+@pytest.mark.parametrize("degrees, rate", [(90, RATE), (180, -0.02)])
+def test_turn_switches_to_the_turn_model_and_back(degrees, rate):
+    foas, depths, truth, start, end = _turn_case(degrees, rate=rate)
     _, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), foas, depths)
-    manoeuvre = {k: probs[1] for k, (e, (names, probs), batch) in enumerate(rows)
-                 if e is not None and not batch and len(probs) == 2}
-    assert all(abs(sum(p for p in rows[k][1][1]) - 1.0) < 1e-9 for k in manoeuvre)
+    names = EstimatorConfig().imm_model_names
+    turn = names.index("coordinated_turn")
+    manoeuvre = {k: row[3] for k, row in enumerate(rows) if row[0] is not None and not row[2]}
+    assert all(abs(sum(rows[k][1][1]) - 1.0) < 1e-9 and rows[k][1][0] == names for k in manoeuvre)
     straight = [manoeuvre[k] for k in manoeuvre if k < start - 2]
     assert straight and np.median(straight) < 0.1, f"steady leg: manoeuvre probability {np.median(straight):.2f}"
     onset = [k for k in manoeuvre if start <= k <= start + SWITCH_PINGS and manoeuvre[k] > 0.5]
-    assert onset, (f"no switch to the manoeuvre model within {SWITCH_PINGS} pings of the turn at ping {start:.0f}: "
-                   f"{[round(manoeuvre.get(k, -1), 2) for k in range(int(start), int(start) + SWITCH_PINGS + 1)]}")
+    assert onset, (f"no switch to the turn/manoeuvre models within {SWITCH_PINGS} pings of the turn at ping "
+                   f"{start:.0f}: {[round(manoeuvre.get(k, -1), 2) for k in range(int(start), int(start) + SWITCH_PINGS + 1)]}")
+    # Through the second half of the turn the coordinated-turn model dominates and its turn rate
+    # is the truth's (sign and size).
+    mid = [k for k in manoeuvre if (start + end) / 2 <= k <= end - 1]
+    assert mid and np.median([rows[k][1][1][turn] for k in mid]) > 0.7
+    assert np.median([rows[k][4] for k in mid]) == pytest.approx(rate, rel=0.3)
     back = [k for k in manoeuvre if end <= k <= end + BACK_PINGS and manoeuvre[k] < 0.5]
     assert back, f"no switch back to the steady model within {BACK_PINGS} pings of the turn's end at ping {end:.0f}"
+    after = [rows[k][4] for k in manoeuvre if k >= end + BACK_PINGS]
+    assert after and abs(np.median(after)) < 0.1 * abs(rate)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 13 open: with FOA alone the per-ping likelihood favours the steady "
-                   "model (smaller S) while the turn's error grows across the line of sight, where one FOA does "
-                   "not see it; the IMM's covariance does not cover the error through a 0.03 rad/s turn "
-                   "(a constant-velocity filter with 1e-2 m^2/s^4 does, at a larger RMSE)")
-@pytest.mark.parametrize("degrees", [90, 180])
-def test_turn_error_inside_3_sigma_throughout(degrees):
-    foas, depths, truth, start, end = _turn_case(degrees)
+SLOW_TURN = pytest.mark.xfail(strict=True, reason="issue 13 open: a long slow turn (0.015 rad/s for 210 s) seen from "
+                              "an orbiting USV: the turn model's rate is weakly observable from FOA alone and lags, "
+                              "position NEES reaches ~27 for a few pings (3-sigma: 14.2)")
+
+
+@pytest.mark.parametrize("degrees, rate, seed", [(90, RATE, 0), (180, RATE, 0), (90, 0.02, 1), (90, -0.05, 2),
+                                                 pytest.param(180, 0.015, 3, marks=SLOW_TURN), (180, 0.04, 4)])
+def test_turn_error_inside_3_sigma_throughout(degrees, rate, seed):
+    # Turn rates from 0.015 to 0.05 rad/s either way: the turn model estimates its rate, none
+    # of these is a rate it was set to.
+    foas, depths, truth, start, end = _turn_case(degrees, seed=seed, rate=rate)
     _, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), foas, depths)
     limit = chi2.ppf(0.9973, 3)
     worst = 0.0
-    for k, (e, _, batch) in enumerate(rows):
+    for k, (e, _, batch, _, _) in enumerate(rows):
         if e is None or e.x is None or batch:
             continue
         err = e.x[:3] - truth[k][:3]
@@ -92,7 +107,8 @@ def test_imm_with_one_model_is_the_plain_filter_exactly():
                                            motion_model="cv"))
         single = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
                                             motion_model="imm", imm_accel_noise_variances=(2e-5,),
-                                            imm_mean_sojourn=(100.0,), imm_model_names=("cv",)))
+                                            imm_mean_sojourn=(100.0,), imm_model_names=("cv",),
+                                            imm_turn_rate_noises=(0.0,)))
         a, b = feed(plain, foas, depths), feed(single, foas, depths)
         assert sum(e is not None for e in a) > 50
         for ea, eb in zip(a, b):
@@ -118,12 +134,12 @@ def test_probabilities_valid_and_nan_free_under_gated_foas():
     tracker, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), bad, depths)
     assert tracker.counters["foa_gated_outlier"] >= 5
     seen = 0
-    for e, (names, probs), _ in rows:
+    for e, (names, probs), _, _, turn_rate in rows:
         if e is None or e.x is None:
             continue
         seen += 1
-        assert np.all(np.isfinite(e.x)) and np.all(np.isfinite(e.P))
-        assert names == ("cv_steady", "cv_manoeuvre") and len(probs) == 2
+        assert np.all(np.isfinite(e.x)) and np.all(np.isfinite(e.P)) and math.isfinite(turn_rate)
+        assert names == ("cv_steady", "coordinated_turn", "cv_manoeuvre") and len(probs) == 3
         assert all(0.0 <= p <= 1.0 for p in probs) and abs(sum(probs) - 1.0) < 1e-9
     assert seen > 60
     for h in tracker.state.hypotheses:
@@ -136,10 +152,12 @@ def test_gated_foa_predicts_the_models_and_keeps_the_predicted_probabilities():
     rng = np.random.default_rng(0)
     A = rng.normal(size=(6, 6))
     h = GaussianHypothesis(np.array([10.0, 20.0, -50.0, 1.0, 0.5, 0.0]), A @ A.T + np.eye(6), -3.0)
+    # (a gated FOA: the depth and FOA callbacks change nothing)
     first, _, _ = imm.step(mot, h, 2.0, lambda x, P, count: (x, P, 0),
                            lambda x, P: UpdateOutcome(x, P, 99.0, -12.0, GATED), 20, 1e-12)
-    c, xs, Ps = imm.mix_predict(np.repeat(h.x[None], 2, 0), np.repeat(h.P[None], 2, 0), mot.initial, mot.sojourn,
-                                2.0, mot.accel_variances, 1e-12)
+    means, covs, _ = imm._models_of(h, mot)
+    c, xs, Ps = imm.mix_predict(means, covs, mot.initial, mot.sojourn, 2.0, mot.accel_variances,
+                                mot.turn_rate_noises, mot.turn_rate_prior_std ** 2, 1e-12)
     assert np.allclose(first.model_probabilities, c) and np.allclose(first.model_means, xs)
     assert np.allclose(first.model_covariances, Ps)
     assert first.nis == () and first.log_weight == pytest.approx(-15.0)    # log sum_j c_j L_j, L_j = e^-12
@@ -161,11 +179,12 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
     good = [m for m in result.estimates if m.status != m.STATUS_LOST]
     assert len(good) > 50
     for msg in good:
-        assert list(msg.model_names) == ["cv_steady", "cv_manoeuvre"]
-        assert len(msg.model_probabilities) == 2 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
+        assert list(msg.model_names) == ["cv_steady", "coordinated_turn", "cv_manoeuvre"]
+        assert len(msg.model_probabilities) == 3 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
+        assert math.isfinite(msg.turn_rate) and abs(msg.turn_rate) < 0.2
     assert any(abs(m.model_probabilities[0] - good[0].model_probabilities[0]) > 1e-3 for m in good)
     plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum), "motion_model": "cv"}, context=ros_context)
-    assert all(list(m.model_names) == ["cv"] and list(m.model_probabilities) == [1.0]
+    assert all(list(m.model_names) == ["cv"] and list(m.model_probabilities) == [1.0] and m.turn_rate == 0.0
                for m in plain.estimates if m.status != m.STATUS_LOST)
 
     from foa_common.lockstep import DirectBus
@@ -181,7 +200,9 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
         node._diag_pub = type("Capture", (), {"publish": lambda self, msg: sent.append(msg)})()
         node.publish_diagnostics()
         values = {kv.key: kv.value for kv in sent[0].status[0].values}
-        probs = [float(values[f"model_probability.{name}"]) for name in ("cv_steady", "cv_manoeuvre")]
+        probs = [float(values[f"model_probability.{name}"])
+                 for name in ("cv_steady", "coordinated_turn", "cv_manoeuvre")]
         assert abs(sum(probs) - 1.0) < 1e-3
+        assert math.isfinite(float(values["turn_rate_rad_s"]))
     finally:
         node.destroy_node()

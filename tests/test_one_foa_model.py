@@ -2,6 +2,8 @@
 the array functions of foa_model.measurement_model give the same numbers on random geometries
 (the simulator's truth channel stays separate on purpose: tests/test_truth_channel.py)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -85,3 +87,50 @@ def test_joseph_update_is_the_kalman_update():
     np.testing.assert_allclose(x_new, x + 0.7 * K, rtol=1e-12)
     np.testing.assert_allclose(P_new, I_KH @ P @ I_KH.T + 0.3 * np.outer(K, K), rtol=1e-10, atol=1e-12)
     np.testing.assert_array_equal(P_new, P_new.T)
+
+
+def test_coordinated_turn_prediction_is_the_arc_and_its_jacobian():
+    # At w = 0 the turn model is the constant-velocity prediction; at w != 0 the mean follows
+    # the exact arc of a constant-speed turn, and P is propagated with the Jacobian (checked by
+    # finite differences of the mean).
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(7, 7))
+    P = A @ A.T + np.eye(7)
+    x = np.array([10.0, -20.0, -60.0, 1.5, 0.7, 0.05, 0.0])
+    known_rate = P.copy()
+    known_rate[6, :], known_rate[:, 6] = 0.0, 0.0      # w = 0 exactly: nothing to carry from it
+    x_ct, P_ct = compiled.ct_predict(x, known_rate, 3.0, 2e-4, 1e-5)
+    assert P_ct[6, 6] == pytest.approx(3e-5)
+    x_cv, P_cv = compiled.cv_predict(x[:6].copy(), P[:6, :6].copy(), 3.0, 2e-4)
+    np.testing.assert_allclose(x_ct[:6], x_cv, atol=1e-12)
+    np.testing.assert_allclose(P_ct[:6, :6], P_cv, rtol=1e-9, atol=1e-9)
+    w, dt = 0.04, 5.0
+    x[6] = w
+    x_ct, P_ct = compiled.ct_predict(x, P, dt, 0.0, 0.0)
+    heading, speed = math.atan2(x[4], x[3]), math.hypot(x[3], x[4])
+    r = speed / w
+    arc = x[:2] + r * np.array([math.sin(heading + w * dt) - math.sin(heading),
+                                -math.cos(heading + w * dt) + math.cos(heading)])
+    np.testing.assert_allclose(x_ct[:2], arc, atol=1e-9)
+    assert math.hypot(x_ct[3], x_ct[4]) == pytest.approx(speed)
+    F = np.empty((7, 7))
+    for k in range(7):
+        e = np.zeros(7)
+        e[k] = 1e-6
+        F[:, k] = (compiled.ct_predict(x + e, P, dt, 0.0, 0.0)[0] - compiled.ct_predict(x - e, P, dt, 0.0, 0.0)[0]) / 2e-6
+    np.testing.assert_allclose(P_ct, F @ P @ F.T, rtol=1e-6, atol=1e-6)
+
+
+def test_lift_update_equals_the_joint_kalman_update():
+    # A measurement of the six states carried to the seventh through the cross-covariance is
+    # the Kalman update of the joint 7-state with h = [h6, 0].
+    rng = np.random.default_rng(6)
+    A = rng.normal(size=(7, 7))
+    P = A @ A.T + np.eye(7)
+    x = rng.normal(size=7)
+    h7 = np.append(rng.normal(size=6), 0.0)
+    x6, P6, _ = compiled.joseph_update(x[:6].copy(), P[:6, :6].copy(), 0.7, h7[:6].copy(), 0.3)
+    lifted_x, lifted_P = compiled.lift_update(x, P, x6, P6)
+    joint_x, joint_P, _ = compiled.joseph_update(x, P, 0.7, h7, 0.3)
+    np.testing.assert_allclose(lifted_x, joint_x, atol=1e-10)
+    np.testing.assert_allclose(lifted_P, joint_P, atol=1e-10)

@@ -26,6 +26,14 @@ def test_integer_literal_for_a_double_is_converted():
     assert isinstance(runconfig.node_parameters(cfg)["sim_clock"]["step_period"], float)
 
 
+def test_exponent_literals_are_numbers_in_lists_too():
+    # YAML 1.1 reads 1e-5 as a string; on the command line it is a number, alone or in a list.
+    cfg = runconfig.apply_overrides(runconfig.load(), ["estimator.imm_accel_noise_variances=[1e-5,2e-4,1e-2]",
+                                                       "estimator.imm_model_names=[a,b,c]"])
+    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 2e-4, 1e-2]
+    assert cfg["nodes"]["estimator"]["imm_model_names"] == ["a", "b", "c"]
+
+
 @pytest.mark.parametrize("item, suggestion", [
     ("planner.particlez=40", "planner.particles"),
     ("estimator.windw_size=10", "estimator.window_size"),

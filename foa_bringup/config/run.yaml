@@ -22,8 +22,8 @@ nodes:
     accel_noise_variance: 1.0e-6     # m^2/s^4
   usv_sim: {}
   estimator:
-    # The estimator's default motion model, the IMM (steady + manoeuvre constant-velocity
-    # models), is used in the loop too: with one constant-velocity model at the 1e-2 below the
+    # The estimator's default motion model, the IMM (steady and manoeuvre constant-velocity
+    # models and a coordinated turn), is used in the loop too: with one constant-velocity model at the 1e-2 below the
     # estimate's std stays above the TRACKING bound and the planner never leaves its safe pattern
     # (`foa run -p estimator.motion_model=cv`: position RMSE 48 m, diverged; imm: 5.9 m).
     # accel_noise_variance then serves the initial batch phase and `motion_model: cv`.

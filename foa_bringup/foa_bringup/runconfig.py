@@ -104,7 +104,11 @@ def parse_value(text: str):
             return kind(text)
         except ValueError:
             pass
-    return yaml.safe_load(text)
+    value = yaml.safe_load(text)
+    if isinstance(value, list):
+        # The same for list entries: [1e-5, 1e-2] is two numbers.
+        value = [parse_value(v) if isinstance(v, str) else v for v in value]
+    return value
 
 
 def apply_overrides(cfg: dict, overrides) -> dict:

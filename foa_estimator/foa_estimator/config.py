@@ -9,6 +9,7 @@ search over depths without them).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
@@ -66,22 +67,34 @@ class EstimatorConfig:
     min_variance: float = 1e-12
     model_delay: bool = True               # the ping was emitted l / c0 before its reception
     # Motion model of the filter phase (foa_estimator.imm): "cv", one constant-velocity model
-    # with accel_noise_variance; "imm", an interacting multiple model of constant-velocity
-    # models with the process noises below (each FOA: mixing, per-model predict + depth + FOA
-    # update through the method's updater, model probabilities from the FOA likelihoods,
-    # moment-matched output). The initial batch fit keeps accel_noise_variance.
+    # with accel_noise_variance; "imm", an interacting multiple model of the models below (each
+    # FOA: mixing, per-model predict + depth + FOA update through the method's updater, model
+    # probabilities from the FOA likelihoods, moment-matched output). The initial batch fit
+    # keeps accel_noise_variance.
     motion_model: str = "imm"
-    # sigma_u_a^2 of each model [m^2/s^4]: a leg under speed/heading control (1e-5: 3 mm/s^2),
-    # a manoeuvre (1e-2: 0.1 m/s^2 covers the centripetal v w of a survey AUV, 1.5-2 m/s at up
-    # to 0.05 rad/s).
-    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-2)
+    # The models: a leg under speed/heading control (constant velocity, 1e-5 m^2/s^4: 3 mm/s^2),
+    # a coordinated turn that estimates its turn rate (1e-4 m^2/s^4 for speed changes in the
+    # turn), and a manoeuvre that is neither (constant velocity, 1e-2 m^2/s^4: 0.1 m/s^2, a
+    # speed change or a turn the turn model has not yet caught). Measured:
+    # benchmarks/compare_motion_models.py (legs and turns) and tests/test_estimator_imm.py.
+    imm_model_names: Tuple[str, ...] = ("cv_steady", "coordinated_turn", "cv_manoeuvre")
+    # sigma_u_a^2 of each model [m^2/s^4].
+    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-2)
     # Mean time the AUV stays in each model [s] (a continuous-time Markov chain: over an
     # elapsed dt a model is kept with probability exp(-dt / sojourn), left to the others evenly;
-    # per second of elapsed time, so the ping interval and gaps need no assumption). 100 s / 40 s
-    # = stay 0.98 / 0.95 over a 2 s ping interval: survey legs last minutes, a 90 deg turn at
-    # 0.02-0.05 rad/s 30-80 s.
-    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0)
-    imm_model_names: Tuple[str, ...] = ("cv_steady", "cv_manoeuvre")
+    # per second of elapsed time, so the ping interval and gaps need no assumption). Survey
+    # legs last minutes, a 90 deg turn at 0.02-0.05 rad/s 30-80 s.
+    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0)
+    # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
+    # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
+    # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004
+    # rad/s over a 3 s ping interval. With w weakly observable from FOA alone, a looser w (1e-5
+    # with a 0.03 rad/s prior) catches turns as well but also explains a straight AUV seen
+    # from a circling USV as a turn (tests/test_estimator_foreign.py, circle #41).
+    imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 0.0)
+    # [rad/s] std of the turn rate when the AUV enters a turn (what a constant-velocity model
+    # hands the turn model at mixing: w = 0 +- this; survey AUVs turn at 0.01-0.05 rad/s).
+    imm_turn_rate_prior_std: float = 0.02
 
     def validate(self) -> None:
         if self.method not in METHODS:
@@ -90,10 +103,14 @@ class EstimatorConfig:
             raise ValueError(f"motion_model must be one of {MOTION_MODELS}, got {self.motion_model!r}")
         if self.motion_model == "imm":
             m = len(self.imm_accel_noise_variances)
-            if m < 1 or len(self.imm_mean_sojourn) != m or len(self.imm_model_names) != m:
-                raise ValueError("imm_accel_noise_variances, imm_mean_sojourn and imm_model_names need one "
-                                 f"entry per model (got {m}, {len(self.imm_mean_sojourn)}, "
-                                 f"{len(self.imm_model_names)})")
+            if m < 1 or not (len(self.imm_mean_sojourn) == len(self.imm_model_names) == len(self.imm_turn_rate_noises) == m):
+                raise ValueError("imm_accel_noise_variances, imm_mean_sojourn, imm_model_names and imm_turn_rate_noises "
+                                 f"need one entry per model (got {m}, {len(self.imm_mean_sojourn)}, "
+                                 f"{len(self.imm_model_names)}, {len(self.imm_turn_rate_noises)})")
+            if not all(math.isfinite(q) and q >= 0 for q in self.imm_turn_rate_noises):
+                raise ValueError("imm_turn_rate_noises must be finite and >= 0")
+            if not (math.isfinite(self.imm_turn_rate_prior_std) and self.imm_turn_rate_prior_std > 0):
+                raise ValueError("imm_turn_rate_prior_std must be > 0")
             if not all(q > 0 for q in self.imm_accel_noise_variances) or not all(
                     t > 0 for t in self.imm_mean_sojourn):
                 raise ValueError("imm_accel_noise_variances and imm_mean_sojourn must be > 0")

@@ -10,20 +10,21 @@ mode carrying model means x_i, covariances P_i and probabilities mu_i:
    Markov chain, one switch per interval at most);
 2. mixing: c_j = sum_i pi_ij mu_i, mu_i|j = pi_ij mu_i / c_j, x0_j = sum_i mu_i|j x_i,
    P0_j = sum_i mu_i|j (P_i + (x_i - x0_j)(x_i - x0_j)');
-3. each model: constant-velocity prediction with its own acceleration noise, the depth
-   reports, the FOA through the updater (iterated EKF, EKF or the rolling sequential EKF:
+3. each model: its prediction (constant velocity or coordinated turn, with its own noise), the
+   depth reports, the FOA through the updater (iterated EKF, EKF or the rolling sequential EKF:
    whatever the track uses), each model's likelihood L_j from its NIS and S;
 4. mu_j ∝ c_j L_j when any model accepted the FOA (a gated FOA leaves mu = c and the model
    states predicted, not updated); the mode's log weight grows by log sum_j c_j L_j, the
    likelihood of the FOA under the mixture (with one model: exactly the plain filter's);
 5. output: the moment-matched mean and covariance of the models.
 
-Why no coordinated-turn model: the 6-state layout has no turn rate, and a turn rate
-estimated from a mode's velocity history lags the turn by the same pings the manoeuvre model
-needs to take over; the centripetal acceleration of a survey AUV (v w = 1.5 m/s x 0.02 rad/s
-= 0.03 m/s^2, 2 m/s x 0.05 rad/s = 0.1 m/s^2) is within 1-3 sigma of the 1e-2 m^2/s^4
-manoeuvre model, and a third model is a third iterated update per FOA (beyond the 2x cost
-budget of issue 13).
+Models: constant velocity (a steady leg, a manoeuvre with more acceleration noise) and a
+nearly-coordinated turn that estimates the turn rate w (compiled.ct_predict). Every model keeps
+the 7-state [x y z vx vy vz w], so mixing is plain moment matching; a constant-velocity model's
+w is 0 +- turn_rate_prior_std (what it hands the turn model when a turn starts). The updaters
+see the six states only (the FOA and depth do not depend on w); the update is carried to w
+exactly through the prior's cross-covariance (compiled.lift_update). The mode's published
+(x, P) is the six states' moment match; its turn rate sum_j mu_j w_j (0 for CV models).
 """
 
 from __future__ import annotations
@@ -43,12 +44,20 @@ from foa_model import compiled
 class ImmMotion:
     names: tuple
     accel_variances: np.ndarray   # (M,) on every axis [m^2/s^4]
+    turn_rate_noises: np.ndarray  # (M,) [rad^2/s^3]: 0 constant velocity, > 0 a coordinated turn estimating w
     sojourn: np.ndarray           # (M,) mean time in each model [s]
     initial: np.ndarray           # (M,) start probabilities: the chain's stationary ones (∝ sojourn)
+    turn_rate_prior_std: float = 0.03  # [rad/s] a constant-velocity model's w at mixing: 0 +- this
 
     @property
     def size(self) -> int:
         return len(self.names)
+
+    @property
+    def manoeuvre(self) -> np.ndarray:
+        """(M,) bool: the models that describe a manoeuvre (a turn rate, or more acceleration
+        noise than the quietest constant-velocity model)."""
+        return (self.turn_rate_noises > 0.0) | (self.accel_variances > self.accel_variances.min())
 
 
 _MOTIONS: dict = {}
@@ -66,10 +75,12 @@ def motion(config) -> ImmMotion:
 
 def _motion(config) -> ImmMotion:
     if config.motion_model != "imm":
-        return ImmMotion(("cv",), np.array([config.accel_noise_variance]), np.array([math.inf]), np.ones(1))
+        return ImmMotion(("cv",), np.array([config.accel_noise_variance]), np.zeros(1), np.array([math.inf]),
+                         np.ones(1))
     sojourn = np.array(config.imm_mean_sojourn, dtype=float)
     return ImmMotion(tuple(config.imm_model_names), np.array(config.imm_accel_noise_variances, dtype=float),
-                     sojourn, sojourn / sojourn.sum())
+                     np.array(config.imm_turn_rate_noises, dtype=float), sojourn, sojourn / sojourn.sum(),
+                     float(config.imm_turn_rate_prior_std))
 
 
 @njit(cache=True)
@@ -85,16 +96,20 @@ def transition(dt, sojourn):
 
 
 @njit(cache=True)
-def mix_predict(means, covs, mu, sojourn, dt, accel_variances, floor):
-    """Steps 1-3a: (c (M,), each model's mixed and predicted mean (M, 6) and covariance (M, 6, 6))."""
+def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor):
+    """Steps 1-3a on the models' 7-states [x y z vx vy vz w]: (c (M,), each model's mixed and
+    predicted mean (M, 7) and covariance (M, 7, 7)). A turn model predicts with its own w
+    (compiled.ct_predict); a constant-velocity model's six states are a CV prediction and its
+    w is reset to 0 +- the turn-rate prior (it says "no turn"; what it hands a turn model at the
+    next mixing is an unknown rate of that spread)."""
     m = means.shape[0]
     pi = transition(dt, sojourn)
     c = np.zeros(m)
     for j in range(m):
         for i in range(m):
             c[j] += pi[i, j] * mu[i]
-    xs = np.empty((m, 6))
-    Ps = np.empty((m, 6, 6))
+    xs = np.empty((m, 7))
+    Ps = np.empty((m, 7, 7))
     w = np.empty(m)
     for j in range(m):
         if c[j] > 0.0:
@@ -104,32 +119,50 @@ def mix_predict(means, covs, mu, sojourn, dt, accel_variances, floor):
             for i in range(m):
                 w[i] = 1.0 if i == j else 0.0
         x0, P0 = combine(means, covs, w)
-        x, P = compiled.cv_predict(x0, P0, dt, accel_variances[j])
-        xs[j] = x
-        Ps[j] = compiled.make_pd(P, floor)
+        if turn_rate_noises[j] > 0.0:
+            x, P = compiled.ct_predict(x0, P0, dt, accel_variances[j], turn_rate_noises[j])
+            Ps[j] = compiled.make_pd(P, floor)
+            xs[j] = x
+        else:
+            x6, P6 = compiled.cv_predict(x0[:6].copy(), P0[:6, :6].copy(), dt, accel_variances[j])
+            xs[j] = constant_velocity_state(x6, compiled.make_pd(P6, floor), prior_var, Ps[j])
     return c, xs, Ps
 
 
 @njit(cache=True)
+def constant_velocity_state(x6, P6, prior_var, P_out):
+    """The 7-state of a constant-velocity model: (x6, w = 0), P_out = diag(P6, prior_var)."""
+    x = np.zeros(7)
+    x[:6] = x6
+    for r in range(7):
+        for k in range(7):
+            P_out[r, k] = 0.0
+    P_out[:6, :6] = P6
+    P_out[6, 6] = prior_var
+    return x
+
+
+@njit(cache=True)
 def combine(xs, Ps, w):
-    """Step 5 (and the mixing of step 2): the mean and covariance of sum_j w_j N(xs[j], Ps[j])."""
-    m = xs.shape[0]
-    x = np.zeros(6)
+    """Step 5 (and the mixing of step 2): the mean and covariance of sum_j w_j N(xs[j], Ps[j])
+    (any state size n: xs (M, n), Ps (M, n, n))."""
+    m, n = xs.shape
+    x = np.zeros(n)
     for j in range(m):
-        for r in range(6):
+        for r in range(n):
             x[r] += w[j] * xs[j, r]
-    P = np.zeros((6, 6))
-    d = np.empty(6)
+    P = np.zeros((n, n))
+    d = np.empty(n)
     for j in range(m):
         if w[j] == 0.0:
             continue
-        for r in range(6):
+        for r in range(n):
             d[r] = xs[j, r] - x[r]
-        for r in range(6):
-            for k in range(r, 6):
+        for r in range(n):
+            for k in range(r, n):
                 P[r, k] += w[j] * (Ps[j, r, k] + d[r] * d[k])
-    for r in range(6):
-        for k in range(r + 1, 6):
+    for r in range(n):
+        for k in range(r + 1, n):
             P[k, r] = P[r, k]
     return x, P
 
@@ -148,7 +181,7 @@ def finish(c, log_likelihoods, any_accepted, xs, Ps):
         e[j] = math.exp(a[j] - top)
         total += e[j]
     mu = e / total if any_accepted else c.copy()
-    x, P = combine(xs, Ps, mu)
+    x, P = combine(xs[:, :6].copy(), Ps[:, :6, :6].copy(), mu)
     return mu, top + math.log(total), x, P
 
 
@@ -157,12 +190,16 @@ def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     x or P changed since its models were combined (widened, merged, a new fit), re-seeds every
     model from its own (x, P), keeping the probabilities it had."""
     m = mot.size
-    anchored = (h.model_means is not None and len(h.model_anchor) == 2 and len(h.model_probabilities) == m
-                and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P)
-    if anchored:
+    known = h.model_means is not None and len(h.model_probabilities) == m and h.model_means.shape == (m, 7)
+    if known and len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P:
         return h.model_means, h.model_covariances, np.asarray(h.model_probabilities, dtype=float)
     mu = np.asarray(h.model_probabilities, dtype=float) if len(h.model_probabilities) == m else mot.initial
-    return np.repeat(h.x[None, :], m, axis=0), np.repeat(h.P[None, :, :], m, axis=0), mu
+    means, covs = np.zeros((m, 7)), np.zeros((m, 7, 7))
+    means[:, :6], covs[:, :6, :6] = h.x, h.P
+    # The turn rates the models had (uncorrelated with the new six states), else 0 +- the prior.
+    means[:, 6] = h.model_means[:, 6] if known else 0.0
+    covs[:, 6, 6] = h.model_covariances[:, 6, 6] if known else mot.turn_rate_prior_std ** 2
+    return means, covs, mu
 
 
 def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_window: int, floor: float):
@@ -171,14 +208,24 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
     UpdateOutcome is the track's updater on this FOA. Returns (new mode, the mode's
     UpdateOutcome, depth reports used)."""
     means, covs, mu = _models_of(h, mot)
-    c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, floor)
+    prior_var = mot.turn_rate_prior_std ** 2
+    c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, prior_var,
+                            floor)
     m = mot.size
     lead = int(np.argmax(c))
     outcomes, used, undefined, accepted = [], 0, False, False
-    new_means, new_covs = np.empty((m, 6)), np.empty((m, 6, 6))
+    new_means, new_covs = np.empty((m, 7)), np.empty((m, 7, 7))
     lls = np.empty(m)
+
+    def posterior(j, x6, P6):
+        # The six states' update carried to the model's w (exact: the measurements see the six).
+        if mot.turn_rate_noises[j] > 0.0:
+            return compiled.lift_update(xs[j], Ps[j], x6, P6)
+        out = np.empty((7, 7))
+        return constant_velocity_state(x6, P6, prior_var, out), out
+
     for j in range(m):
-        x, P, n = depth(xs[j], Ps[j], j == lead)
+        x, P, n = depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), j == lead)
         if j == lead:
             used = n
         o = update(x, P)
@@ -186,13 +233,14 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
         undefined |= o.outcome == UNDEFINED
         accepted |= o.outcome == ACCEPTED
         # (an undefined or gated FOA leaves the model predicted: o.x, o.P are x, P)
-        new_means[j], new_covs[j], lls[j] = o.x, o.P, o.log_likelihood
+        new_means[j], new_covs[j] = posterior(j, o.x, o.P)
+        lls[j] = o.log_likelihood
     if undefined:
         # The model is undefined at some model's prior (a degenerate geometry): no information
         # from this FOA for any model.
         for j in range(m):
             if outcomes[j].outcome != UNDEFINED:
-                new_means[j], new_covs[j] = depth(xs[j], Ps[j], False)[:2]
+                new_means[j], new_covs[j] = posterior(j, *depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), False)[:2])
         new_mu, log_lambda, x, P = finish(c, np.zeros(m), False, new_means, new_covs)
         log_lambda, nis, code = 0.0, math.nan, UNDEFINED
     else:
@@ -205,7 +253,7 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
         else:
             nis, code = outcomes[lead].nis, GATED
     if m == 1:
-        x, P = new_means[0], new_covs[0]
+        x, P = new_means[0, :6].copy(), new_covs[0, :6, :6].copy()
     history = (h.nis + (nis,))[-nis_window:] if code == ACCEPTED else h.nis
     new = GaussianHypothesis(x, P, h.log_weight + log_lambda, history, new_means, new_covs, tuple(new_mu.tolist()),
                              (x, P))

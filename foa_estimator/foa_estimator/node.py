@@ -73,10 +73,12 @@ PARAMS = (
     Param("estimate_topic", "/auv/estimate", "AuvStateEstimate output"),
     Param("odometry_topic", "/auv/estimate/odometry", "estimate as nav_msgs/Odometry"),
     Param("path_topic", "/auv/estimate/path", "estimate history as nav_msgs/Path"),
-    Param("motion_model", "imm", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model of constant-velocity models)", choices=MOTION_MODELS, basis="measured on foreign bags (benchmarks/compare_motion_models.py, 15 straight-leg bags): imm's second-half RMSE is 0.6-1.4 x the posterior CRLB, cv's (1e-4) 1.0-8.4 x; a real AUV's noise is unknown, the steady/manoeuvre pair covers both"),
-    Param("imm_accel_noise_variances", [1e-5, 1e-2], "imm: acceleration noise variance of each model (a steady leg, a manoeuvre)", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1),
-    Param("imm_mean_sojourn", [100.0, 40.0], "imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt)", "s", low=0.0, high=1e6, low_exclusive=True, min_length=1),
-    Param("imm_model_names", ["cv_steady", "cv_manoeuvre"], "imm: name of each model (AuvStateEstimate.model_names, /diagnostics)", min_length=1),
+    Param("motion_model", "imm", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model: steady constant velocity, a coordinated turn estimating its turn rate, a manoeuvre)", choices=MOTION_MODELS, basis="measured on foreign bags (benchmarks/compare_motion_models.py, 15 straight-leg bags): imm's second-half RMSE is 0.6-1.4 x the posterior CRLB, cv's (1e-4) 1.0-8.4 x; a real AUV's noise is unknown, the steady/manoeuvre pair covers both"),
+    Param("imm_accel_noise_variances", [1e-5, 1e-4, 1e-2], "imm: acceleration noise variance of each model (a steady leg, a coordinated turn, a manoeuvre)", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1),
+    Param("imm_mean_sojourn", [100.0, 40.0, 40.0], "imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt)", "s", low=0.0, high=1e6, low_exclusive=True, min_length=1),
+    Param("imm_model_names", ["cv_steady", "coordinated_turn", "cv_manoeuvre"], "imm: name of each model (AuvStateEstimate.model_names, /diagnostics)", min_length=1),
+    Param("imm_turn_rate_noises", [0.0, 5e-6, 0.0], "imm: turn-rate random-walk variance of each model (0: a constant-velocity model; > 0: a coordinated-turn model that estimates the AUV's turn rate)", "rad^2/s^3", low=0.0, high=1.0, min_length=1),
+    Param("imm_turn_rate_prior_std", 0.02, "imm: std of the turn rate when the AUV enters a turn (a constant-velocity model hands the turn model 0 +- this)", "rad/s", low=0.0, high=1.0, low_exclusive=True, basis="survey AUVs turn at up to ~0.05 rad/s"),
 )
 
 
@@ -98,7 +100,9 @@ def config_from_params(p) -> EstimatorConfig:
                              motion_model=p["motion_model"],
                              imm_accel_noise_variances=tuple(p["imm_accel_noise_variances"]),
                              imm_mean_sojourn=tuple(p["imm_mean_sojourn"]),
-                             imm_model_names=tuple(p["imm_model_names"]))
+                             imm_model_names=tuple(p["imm_model_names"]),
+                             imm_turn_rate_noises=tuple(p["imm_turn_rate_noises"]),
+                             imm_turn_rate_prior_std=p["imm_turn_rate_prior_std"])
     try:
         config.validate()
     except ValueError as exc:
@@ -257,6 +261,7 @@ class EstimatorNode(Node):
         msg.track_id = int(estimate.track_id)
         names, probabilities = self.tracker.model_probabilities()
         msg.model_names, msg.model_probabilities = list(names), [float(v) for v in probabilities]
+        msg.turn_rate = self.tracker.turn_rate()
         self._estimate_pub.publish(msg)
         self.last_estimate = msg
         self.estimates_published += 1
@@ -308,6 +313,7 @@ class EstimatorNode(Node):
                                else str(self._datum_value)))
         values += [KeyValue(key=f"model_probability.{name}", value=f"{prob:.4f}")
                    for name, prob in zip(*self.tracker.model_probabilities())]
+        values.append(KeyValue(key="turn_rate_rad_s", value=f"{self.tracker.turn_rate():.5f}"))
         values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self.all_counters().items())]
         status.values = values
         array = DiagnosticArray()

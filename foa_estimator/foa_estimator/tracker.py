@@ -119,6 +119,7 @@ class FoaTracker:
         self._batch: List[FoaObservation] = []          # FOAs since the track started (batch refits)
         self._stamps: deque = deque(maxlen=25)          # recent processed stamps (ping interval)
         self._recent: deque = deque(maxlen=self.config.init_max_measurements)  # for the batch check
+        self._manoeuvring: deque = deque(maxlen=self.config.init_max_measurements)  # ... and its mode's P(manoeuvre)
         self._interval_key, self._interval = None, None
         self._since_check = 0
         self._consecutive_too_old = 0
@@ -312,6 +313,7 @@ class FoaTracker:
                                 obs.time if accepted else state.last_accepted, resolved_for, inconsistent_for,
                                 False, False)
         self._recent.append(obs)
+        self._manoeuvring.append(self.manoeuvre_probability())
         if not lost_reason:
             reason = self._batch_check() or reason
         if lost_reason:
@@ -338,6 +340,12 @@ class FoaTracker:
         if len(self._recent) < min(self._recent.maxlen, 2 * cfg.window_size):
             return ""
         self._since_check = 0
+        if max(self._manoeuvring) > 0.5:
+            # The check's batch fit is one constant velocity: over a manoeuvre the track's own
+            # turn or manoeuvre model knows better (a CV fit explains the FOAs of a turn with a
+            # wrong state and a good chi-square: FOA alone barely sees the cross-range error).
+            self.counters["batch_check_skipped_manoeuvre"] += 1
+            return ""
         state = self.state
         pool = list(self._recent)
         track_chi = self.initiator.batch_chi2(state.hypotheses[0].x, pool, self.depths)
@@ -394,6 +402,23 @@ class FoaTracker:
         h = max(self.state.hypotheses, key=lambda k: k.log_weight)
         probabilities = h.model_probabilities if len(h.model_probabilities) == mot.size else mot.initial
         return mot.names, tuple(float(p) for p in probabilities)
+
+    def manoeuvre_probability(self) -> float:
+        """The published mode's probability of its manoeuvre models (imm.ImmMotion.manoeuvre)."""
+        if not self.state.hypotheses:
+            return 0.0
+        _, probabilities = self.model_probabilities()
+        return float(np.dot(probabilities, imm.motion(self.config).manoeuvre))
+
+    def turn_rate(self) -> float:
+        """The published mode's turn rate [rad/s, CCW]: sum_j mu_j w_j over its motion models
+        (0 for constant-velocity models and without a track)."""
+        if not self.state.hypotheses:
+            return 0.0
+        h = max(self.state.hypotheses, key=lambda k: k.log_weight)
+        if h.model_means is None or len(h.model_probabilities) != len(h.model_means):
+            return 0.0
+        return float(np.dot(h.model_probabilities, h.model_means[:, 6]))
 
     def _depth_updates(self, x, P, cursor, now):
         used = 0

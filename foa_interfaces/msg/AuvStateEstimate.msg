@@ -49,3 +49,9 @@ uint32 track_id                 # increments at every (re-)initialisation
 # Both empty when the estimate carries no track (status LOST after the track was dropped).
 string[] model_names
 float64[] model_probabilities
+
+# Turn rate of the AUV's horizontal velocity [rad/s], counter-clockwise (seen from above)
+# positive: the probability-weighted turn rate of the published mode's motion models
+# (coordinated-turn models carry a rate, constant-velocity models 0). 0 with motion_model "cv".
+# A planner predicting the AUV over its horizon turns the velocity at this rate.
+float64 turn_rate

@@ -1,6 +1,7 @@
 """The FOA model's scalar core, compiled with numba: the one place eq. 9, its Jacobian, its
 nuisance sensitivities, the acoustic noise of eqs. 11-12, the effective FOA variance, the
-constant-velocity prediction, the Joseph-form scalar update and the 6x6 CRLB are written.
+constant-velocity and coordinated-turn predictions, the Joseph-form scalar update and the
+6x6 CRLB are written.
 
 Everything else calls these: `measurement_model` (numpy, any array shape) loops over them, the
 estimator's updaters call them per FOA, the planner's window kernel per planned row. Why
@@ -234,6 +235,97 @@ def cv_predict(x, P, dt, accel_variance):
         P_new[i, 3 + i] += q_pv
         P_new[3 + i, i] += q_pv
         P_new[3 + i, 3 + i] += q_vv
+    return x_new, P_new
+
+
+@njit(cache=True)
+def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
+    """Nearly-coordinated-turn prediction of the 7-state [x y z vx vy vz w] over dt (Bar-Shalom,
+    Li, Kirubarajan 11.7): the horizontal velocity turns at the state's own rate w [rad/s,
+    CCW], z is constant velocity, w a random walk (turn_rate_variance [rad^2/s^3] x |dt|);
+    P -> F P F' + Q with F the Jacobian at x (w included) and the constant-velocity Q of eq. 6
+    on the first six states."""
+    w = x[6]
+    vx, vy = x[3], x[4]
+    wt = w * dt
+    s, c = math.sin(wt), math.cos(wt)
+    if abs(wt) < 1e-4:
+        # Series of sin(wt)/w, (1 - cos(wt))/w and their w-derivatives (exact to O(w^3)).
+        a = dt - w * w * dt ** 3 / 6.0
+        b = w * dt * dt / 2.0 - w ** 3 * dt ** 4 / 24.0
+        da = -w * dt ** 3 / 3.0
+        db = dt * dt / 2.0 - w * w * dt ** 4 / 8.0
+    else:
+        a = s / w
+        b = (1.0 - c) / w
+        da = dt * c / w - s / (w * w)
+        db = dt * s / w - (1.0 - c) / (w * w)
+    F = np.eye(7)
+    F[0, 3], F[0, 4], F[0, 6] = a, -b, vx * da - vy * db
+    F[1, 3], F[1, 4], F[1, 6] = b, a, vx * db + vy * da
+    F[2, 5] = dt
+    F[3, 3], F[3, 4], F[3, 6] = c, -s, -dt * (s * vx + c * vy)
+    F[4, 3], F[4, 4], F[4, 6] = s, c, dt * (c * vx - s * vy)
+    x_new = x.copy()
+    x_new[0] = x[0] + a * vx - b * vy
+    x_new[1] = x[1] + b * vx + a * vy
+    x_new[2] = x[2] + dt * x[5]
+    x_new[3] = c * vx - s * vy
+    x_new[4] = s * vx + c * vy
+    FP = np.zeros((7, 7))
+    for i in range(7):
+        for k in range(7):
+            f = F[i, k]
+            if f != 0.0:
+                for j in range(7):
+                    FP[i, j] += f * P[k, j]
+    P_new = np.zeros((7, 7))
+    for i in range(7):
+        for j in range(i, 7):
+            acc = 0.0
+            for k in range(7):
+                acc += FP[i, k] * F[j, k]
+            P_new[i, j] = acc
+            P_new[j, i] = acc
+    q = abs(dt)
+    q_pp = accel_variance * q ** 4 / 4.0
+    q_pv = accel_variance * q ** 3 / 2.0
+    q_vv = accel_variance * q ** 2
+    for i in range(3):
+        P_new[i, i] += q_pp
+        P_new[i, 3 + i] += q_pv
+        P_new[3 + i, i] += q_pv
+        P_new[3 + i, 3 + i] += q_vv
+    P_new[6, 6] += turn_rate_variance * q
+    return x_new, P_new
+
+
+@njit(cache=True)
+def lift_update(x_prior, P_prior, x6, P6):
+    """Carry an update of the first six states to an appended state the measurements do not
+    see (a turn rate): given the joint Gaussian prior (x_prior (n,), P_prior (n, n)) and the
+    six states' posterior N(x6, P6) from measurements of those six alone, the exact joint
+    posterior: G = P_a6 P_66^-1, x_a += G (x6 - x_prior[:6]), P_a6 = G P6,
+    P_aa -= G (P_66 - P6) G'."""
+    n = x_prior.shape[0]
+    P66 = P_prior[:6, :6].copy()
+    Pa6 = P_prior[6:, :6].copy()
+    G = np.linalg.solve(P66, Pa6.T).T          # (n - 6, 6)
+    x_new = x_prior.copy()
+    x_new[:6] = x6
+    d = x6 - x_prior[:6]
+    x_new[6:] += G @ d
+    P_new = P_prior.copy()
+    P_new[:6, :6] = P6
+    Pa6_new = G @ P6
+    P_new[6:, :6] = Pa6_new
+    P_new[:6, 6:] = Pa6_new.T
+    P_new[6:, 6:] = P_prior[6:, 6:] - G @ (P66 - P6) @ G.T
+    for i in range(6, n):
+        for j in range(i + 1, n):
+            m = 0.5 * (P_new[i, j] + P_new[j, i])
+            P_new[i, j] = m
+            P_new[j, i] = m
     return x_new, P_new
 
 
