@@ -227,8 +227,10 @@ def main():
               f"update" + (f" (target <= 0.15 ms: ratio {med / 0.15e-3:.2f})" if method == "iterated_ekf" else ""))
     t, _, _ = update_times("iterated_ekf", motion_model="imm")
     med_imm = statistics.median(t)
-    print(f"iterated_ekf + imm (the node's default, 2 models): add_foa median {med_imm * 1e3:.3f} ms, "
-          f"{med_imm / baseline:.1f} x FilterPy's update")
+    med_cv = statistics.median(update_times("iterated_ekf")[0])
+    print(f"iterated_ekf + imm (the node's default, 3 models): add_foa median {med_imm * 1e3:.3f} ms, "
+          f"{med_imm / baseline:.1f} x FilterPy's update, {med_imm / med_cv:.2f} x the single CV model "
+          f"(target <= 2)")
     low, high = chi2.ppf([0.025, 0.975], 6 * args.runs) / args.runs
     for method in METHODS:
         mean, initialised, first = nees(method, args.runs)

@@ -1,0 +1,109 @@
+"""The estimator through the AUV's manoeuvres, closed loop (issue 13): per case and motion model,
+position RMSE, divergence count, and the mean 6-dof NEES on straight legs and in turns
+separately, each against its two-sided 95 % band; then the per-FOA update time of the IMM
+against the single constant-velocity model.
+
+    python benchmarks/bench_manoeuvre.py [--seeds 0,1] [--duration 300] [--cases case1,...]
+        [--variants imm,imm_cv_pair,cv] [--mode optimized]
+
+Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes, no DDS
+discovery) with the run config foa_bringup/config/run.yaml, the case, the seed and the
+variant's estimator parameters on top. A turn is where the AUV truth's turn rate (from its
+velocity) exceeds 0.003 rad/s; a leg everywhere else. Variants:
+- imm: the estimator's default (steady CV, coordinated turn estimating its rate, manoeuvre CV);
+- imm_cv_pair: the IMM of the two constant-velocity models alone (the previous default);
+- cv: one constant-velocity model at the run config's 1e-2 m^2/s^4.
+The divergence test is model.md's (foa_analysis.metrics.diverged).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+
+import numpy as np
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+from foa_analysis import metrics, tables  # noqa: E402
+from foa_bringup import runconfig  # noqa: E402
+from foa_bringup.graph import run_direct  # noqa: E402
+
+VARIANTS = {
+    "imm": [],
+    "imm_cv_pair": ["estimator.imm_model_names=[cv_steady,cv_manoeuvre]",
+                    "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_mean_sojourn=[100.0,40.0]",
+                    "estimator.imm_turn_rate_noises=[0.0,0.0]"],
+    "cv": ["estimator.motion_model=cv"],
+}
+TURNING = 0.003   # [rad/s] truth turn rate above which an estimate counts as in a turn
+
+
+def one_run(case, seed, duration, mode, overrides):
+    cfg = runconfig.apply_overrides(runconfig.load(), [f"run.case={case}", f"run.seed={seed}",
+                                                       f"run.duration={duration}", f"run.mode={mode}", *overrides])
+    outcome = run_direct(cfg)
+    t = tables.from_messages(outcome.messages)
+    m = metrics.run_metrics(t, cfg["run"]["divergence_error"])
+    est, auv = t.estimates, t.auv_truth
+    if not len(est.t):
+        return m, np.zeros(0), np.zeros(0, dtype=bool)
+    true_p, true_v = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
+    err = np.concatenate([est.p - true_p, est.v - true_v], axis=1)
+    nees6 = metrics.nees(err, est.cov)
+    rate = metrics.turn_rates_from_velocity(auv.t, auv.v)
+    turning = np.abs(np.interp(est.t, auv.t[1:], rate)) > TURNING
+    return m, nees6, turning
+
+
+def band_text(values):
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return "   -   (n=0)"
+    low, high = metrics.nees_bounds(6, values.size)
+    mark = "in" if low <= values.mean() <= high else "OUT"
+    return f"{values.mean():7.2f} [{low:.2f}, {high:.2f}] {mark} (n={values.size})"
+
+
+def update_time():
+    """Median add_foa time [ms] in the filter phase: the default IMM and one CV model (the
+    estimator benchmark's measurement, benchmarks/bench_estimator.py)."""
+    import pathlib
+    import sys
+
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+    from bench_estimator import update_times
+
+    return {label: statistics.median(update_times("iterated_ekf", motion_model=label)[0]) * 1e3
+            for label in ("cv", "imm")}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", default="0,1")
+    ap.add_argument("--duration", type=float, default=300.0)
+    ap.add_argument("--cases", default="case1,case2,case3,case4,case5")
+    ap.add_argument("--variants", default="imm,imm_cv_pair")
+    ap.add_argument("--mode", default="optimized")
+    args = ap.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    print(f"closed loop, {args.mode}, {args.duration:.0f} s, seeds {seeds}; mean NEES6 [95% band]")
+    for case in args.cases.split(","):
+        for variant in args.variants.split(","):
+            runs = [one_run(case, seed, args.duration, args.mode, VARIANTS[variant]) for seed in seeds]
+            sse = sum(m.sse_position for m, _, _ in runs)
+            count = sum(m.estimates for m, _, _ in runs)
+            rmse = (sse / count) ** 0.5 if count else float("nan")
+            diverged = sum(bool(m.diverged) for m, _, _ in runs)
+            nees = np.concatenate([n for _, n, _ in runs])
+            turning = np.concatenate([tr for _, _, tr in runs])
+            print(f"{case} {variant:12s} RMSE {rmse:7.2f} m  diverged {diverged}/{len(runs)}  "
+                  f"legs {band_text(nees[~turning])}  turns {band_text(nees[turning])}", flush=True)
+    times = update_time()
+    print(f"add_foa (filter phase, median): cv {times['cv']:.3f} ms, imm {times['imm']:.3f} ms, "
+          f"ratio {times['imm'] / times['cv']:.2f} (target <= 2)")
+
+
+if __name__ == "__main__":
+    main()
