@@ -69,7 +69,7 @@ def test_sin_follow_1_turns_most():
 
 
 def test_optimized_plan_respects_bounds_and_warm_starts():
-    track, plans, _ = _fly("optimized", steps=12)
+    track, plans, _ = _fly("optimized", steps=12, approach_range=1e6, approach_release_range=1e5)
     for p in plans:
         v_bar = 1.15 * 2.0
         assert np.all(p.inputs[:, 0] >= 0.9 * v_bar - 1e-12) and np.all(p.inputs[:, 0] <= v_bar + 1e-12)

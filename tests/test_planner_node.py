@@ -77,7 +77,7 @@ def rig(ros_context):
 
 
 def test_tracking_estimate_gives_bounded_optimized_command(rig):
-    rig.usv(30.0, -60.0, -40.0, 2.0, 0.5)
+    rig.usv(30.0, -40.0, -25.0, 2.0, 0.5)      # 47 m from the AUV: within the approach range
     cmd, status = rig.estimate(30.0, (0.0, 0.0, -100.0), (2.0, 0.0, 0.0))
     assert status.mode == PlannerStatus.MODE_OPTIMIZED and status.reason == ""
     v_bar = 1.15 * 2.0

@@ -72,3 +72,24 @@ def test_every_evaluated_particle_stays_inside_the_bounds(low, width, seed):
     allx = np.concatenate(seen)
     assert np.all(allx >= low) and np.all(allx <= high)
     assert np.all(result.best >= low) and np.all(result.best <= high)
+
+
+@pytest.mark.parametrize("kind", ["crlb", "posterior"])
+def test_compiled_swarm_is_minimise_on_the_planner_cost(kind):
+    """The planner's compiled LDIW-PSO (TrajectoryCost.solve) is pso.minimise: on the same
+    seed (the same draws) both return the same plan and cost, warm start included."""
+    from foa_planner.cost import CostConfig, TrajectoryCost
+
+    x_hat = np.array([0.0, 0.0, -100.0, 2.0, 0.3, 0.0])
+    past = np.stack([np.arange(-7, 0) * 5.0 - 60.0, np.sin(np.arange(7)) * 10 + 30.0, np.zeros(7)], axis=-1)
+    vel = np.gradient(past, 3.0, axis=0)
+    problem = TrajectoryCost(x_hat, [-60.0, 30.0, 0.0, 0.2], past, vel, CostConfig(kind=kind), turn_rate=0.03,
+                             covariance=np.diag([16.0, 9.0, 1.0, 0.02, 0.02, 1e-3]))
+    lower, upper = np.tile([2.0, -0.2], 6), np.tile([2.3, 0.2], 6)
+    warm = np.tile([2.2, 0.05], 6)[None]
+    for initial in (None, warm):
+        ours = problem.solve(lower, upper, PsoConfig(), np.random.default_rng(11), initial=initial)
+        ref = minimise(lambda x: problem(x.reshape(-1, 6, 2)).total, lower, upper, PsoConfig(),
+                       np.random.default_rng(11), initial=initial)
+        np.testing.assert_array_equal(ours.best, ref.best)
+        assert ours.best_cost == ref.best_cost and ours.evaluations == ref.evaluations

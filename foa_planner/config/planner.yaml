@@ -9,7 +9,18 @@ planner:
     horizon: 5  # planning horizon M (steps beyond the current one) (>= 0, <= 50)
     window_size: 8  # FOA window N of the CRLB (>= 6, <= 100)
     step_period: 3.0  # planning step = ping interval T0 [s] (> 0, <= 600)
-    weights: [1.0, 0.1, 1.0]  # cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3)
+    weights: [1.0, 0.1, 1.0]  # cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3) of the scaled terms (the paper's values; with normalise they mean what the paper says at our ranges)
+    # basis: closed loop, case1 and case3, 600 s and 3600 s: see docs/planner.md
+    cost: "crlb"  # information term F1: crlb (the paper's windowed CRLB, eq. 17) or posterior (the estimate's covariance propagated plus the planned FOAs' information; needs the estimate covariance, falls back to crlb for a step without one) (one of crlb, posterior)
+    # basis: at 100-400 m the raw F2 (d1 + d2) is 100-800 m per step and swamps F1 and F3 at the
+    # paper's weights; docs/planner.md
+    normalise: true  # scale F1, F2, F3 to the paper's ranges at the operating range (false: the paper's raw sum)
+    # basis: with the estimator's FOA noise a window's F1 is 1e2-1e3 m at 50-150 m and capped (1e4
+    # m) beyond: the log spreads that over 0.3-1
+    crlb_floor: 10.0  # crlb, normalise: F1' = log(F1 / floor) / log(unobservable_f1 / floor) per window, clipped to [0, 1] [m] (> 0, <= 1000000)
+    # basis: the paper's F2 of 1-10 m per step maps to 2.5-10 (alpha2 F2' 0.25-1) at 100-400 m
+    # behind the AUV
+    distance_scale: 40.0  # normalise: F2' = F2 / distance_scale [m] (> 0, <= 1000000)
     particles: 30  # PSO swarm size (>= 2, <= 10000)
     iterations: 20  # PSO iterations (>= 1, <= 10000)
     max_turn_rate: 0.2  # turn rate bound |omega| (eq. 22) [rad/s] (> 0, <= 5)
@@ -17,9 +28,36 @@ planner:
     safe_speed: 1.5  # safe pattern speed [m/s] (>= 0, <= 20)
     safe_turn_rate: 0.05  # safe pattern turn rate (a slow circle) [rad/s] (>= -2, <= 2)
     command_latency_steps: 1  # steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once (>= 0, <= 1)
+    # basis: the estimator's TRACKING bound is 10 m; an estimate of 10-25 m std is 5-15 m off
+    # (measured), close enough to stay with the AUV, while the safe circle at 1.5 m/s loses 0.5
+    # m/s to a 2 m/s AUV
+    steer_max_position_std: 25.0  # an estimate that is not tracking (initialising or degraded) is still steered by when its horizontal position std is below this (0: tracking estimates only) [m] (>= 0, <= 1000000)
     stale_timeout: 10.0  # an estimate older than this (vs. the newest GPS fix) is stale [s] (> 0, <= 1000000)
     carrier_frequency: 10000.0  # ping carrier f0 in the FIM [Hz] (> 0, <= 1000000)
-    usv_velocity_std: 0.0  # GPS velocity noise in the FIM (0: acoustic noise only, as the paper) [m/s] (>= 0, <= 10)
+    # basis: the estimator's sound_speed
+    sound_speed: 1500.0  # nominal sound speed c0 in the FOA model [m/s] (>= 1000, <= 2000)
+    # basis: the estimator's sound_speed_std
+    sound_speed_std: 1.0  # sound speed uncertainty sigma_c in the FOA variance [m/s] (>= 0, <= 100)
+    # basis: the estimator's default_gps_position_std
+    default_gps_position_std: 2.0  # USV position std when a fix has no covariance [m] (> 0, <= 1000)
+    # basis: the estimator's default_gps_velocity_std
+    default_gps_velocity_std: 0.1  # USV velocity std when a velocity has no covariance [m/s] (> 0, <= 100)
+    # basis: the GPS-velocity term is ~300x the acoustic one in sigma: without it F1 ranks
+    # geometries for a sensor we do not have
+    acoustic_only: false  # count the acoustic FOA noise only (eqs. 11-12), as the paper's planner; the estimator does not
+    # basis: the estimator's accel_noise_variance default
+    process_noise_variance: 0.0001  # posterior: AUV acceleration noise variance of the prediction over the horizon [m^2/s^4] (>= 0, <= 10)
+    # basis: case1, 600 s, seeds 0-2, second-half position RMSE: bands 150/100 m 3.0-4.9 m, 100/60
+    # 1.8-3.2, 80/40 2.0-3.3, 60/30 2.1-2.2, 40/20 2.5-3.5 (docs/planner.md); beyond ~150 m no
+    # window's CRLB is observable
+    approach_range: 60.0  # optimized: farther than this (horizontally) from the AUV, close straight at it instead of optimising [m] (> 0, <= 10000000)
+    # basis: with approach_range: the band the optimised geometry is flown in (docs/planner.md)
+    approach_release_range: 30.0  # the approach ends within this (hysteresis; below approach_range) [m] (>= 0, <= 10000000)
+    # basis: 1.5x the AUV's 2 m/s: closes ~0.7-1 m/s, within usv_sim's 4 m/s limit; eq. 22's 2.3
+    # m/s closes 0.1-0.3 m/s
+    approach_speed: 3.0  # approach speed (eq. 22's v_bar where that is faster) [m/s] (>= 0, <= 20)
+    # basis: a straight leg's minute; a turning AUV's prediction is not worth more
+    approach_max_lead: 60.0  # the approach aims where the AUV will be when the USV gets there, at most this far ahead [s] (>= 0, <= 100000)
     datum: [36.8, -121.9, 0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["estimator", "usv_sim"]  # lockstep participants whose outputs this node reads

@@ -2,9 +2,12 @@
 
 Thin wrapper around planner.Planner: it keeps the USV's state from GPS (fix -> enu with
 pymap3d and the `datum`; course from the GPS velocity) and the USV states of the last N-1
-planning steps, plans once per step from the latest AUV estimate, and publishes the first input
-as geometry_msgs/Twist on /usv/cmd_vel, a PlannerStatus and the planned path. Until the estimate
-is tracking, and whenever it is missing, non-finite, lost or stale, it flies the safe pattern
+planning steps, plans once per step from the latest AUV estimate (its state, covariance, turn
+rate and stamp), and publishes the first input as geometry_msgs/Twist on /usv/cmd_vel, a
+PlannerStatus and the planned path. The FOA variance of the cost uses the GPS covariances the
+messages carry, with the estimator's defaults where they carry none (the same rules as
+estimator_node), so that planner and estimator count the same sensor. Until the estimate is
+tracking, and whenever it is missing, non-finite, lost or stale, it flies the safe pattern
 and says why in the status. It never publishes a non-finite command.
 
 In a lockstep simulation it plans at every tick once the estimator and usv_sim have finished the
@@ -28,8 +31,8 @@ from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
 from foa_common.qos import SENSOR_QOS, STATE_QOS
 from foa_interfaces.msg import AuvStateEstimate, PlannerStatus
-from foa_planner.cost import CostConfig
-from foa_planner.planner import MODES, Planner, PlannerConfig
+from foa_planner.cost import KINDS, CostConfig, usable_covariance
+from foa_planner.planner import APPROACH, MODES, Planner, PlannerConfig
 from foa_planner.pso import PsoConfig
 
 PARAMS = (
@@ -38,7 +41,15 @@ PARAMS = (
     Param("horizon", 5, "planning horizon M (steps beyond the current one)", "", low=0, high=50),
     Param("window_size", 8, "FOA window N of the CRLB", "", low=6, high=100),
     Param("step_period", 3.0, "planning step = ping interval T0", "s", low=0.0, high=600.0, low_exclusive=True),
-    Param("weights", [1.0, 0.1, 1.0], "cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3)", length=3),
+    Param("weights", [1.0, 0.1, 1.0], "cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3) of the scaled terms (the paper's values; with normalise they mean what the paper says at our ranges)", length=3),
+    Param("cost", "crlb", "information term F1: crlb (the paper's windowed CRLB, eq. 17) or posterior (the estimate's covariance propagated plus the planned FOAs' information; needs the estimate covariance, falls back to crlb for a step without one)", choices=KINDS,
+          basis="closed loop, case1 and case3, 600 s and 3600 s: see docs/planner.md"),
+    Param("normalise", True, "scale F1, F2, F3 to the paper's ranges at the operating range (false: the paper's raw sum)",
+          basis="at 100-400 m the raw F2 (d1 + d2) is 100-800 m per step and swamps F1 and F3 at the paper's weights; docs/planner.md"),
+    Param("crlb_floor", 10.0, "crlb, normalise: F1' = log(F1 / floor) / log(unobservable_f1 / floor) per window, clipped to [0, 1]", "m", low=0.0, high=1e6, low_exclusive=True,
+          basis="with the estimator's FOA noise a window's F1 is 1e2-1e3 m at 50-150 m and capped (1e4 m) beyond: the log spreads that over 0.3-1"),
+    Param("distance_scale", 40.0, "normalise: F2' = F2 / distance_scale", "m", low=0.0, high=1e6, low_exclusive=True,
+          basis="the paper's F2 of 1-10 m per step maps to 2.5-10 (alpha2 F2' 0.25-1) at 100-400 m behind the AUV"),
     Param("particles", 30, "PSO swarm size", "", low=2, high=10000),
     Param("iterations", 20, "PSO iterations", "", low=1, high=10000),
     Param("max_turn_rate", 0.2, "turn rate bound |omega| (eq. 22)", "rad/s", low=0.0, high=5.0, low_exclusive=True),
@@ -46,9 +57,30 @@ PARAMS = (
     Param("safe_speed", 1.5, "safe pattern speed", "m/s", low=0.0, high=20.0),
     Param("safe_turn_rate", 0.05, "safe pattern turn rate (a slow circle)", "rad/s", low=-2.0, high=2.0),
     Param("command_latency_steps", 1, "steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once", "", low=0, high=1),
+    Param("steer_max_position_std", 25.0, "an estimate that is not tracking (initialising or degraded) is still steered by when its horizontal position std is below this (0: tracking estimates only)", "m", low=0.0, high=1e6,
+          basis="the estimator's TRACKING bound is 10 m; an estimate of 10-25 m std is 5-15 m off (measured), close enough to stay with the AUV, while the safe circle at 1.5 m/s loses 0.5 m/s to a 2 m/s AUV"),
     Param("stale_timeout", 10.0, "an estimate older than this (vs. the newest GPS fix) is stale", "s", low=0.0, high=1e6, low_exclusive=True),
     Param("carrier_frequency", 10000.0, "ping carrier f0 in the FIM", "Hz", low=0.0, high=1e6, low_exclusive=True),
-    Param("usv_velocity_std", 0.0, "GPS velocity noise in the FIM (0: acoustic noise only, as the paper)", "m/s", low=0.0, high=10.0),
+    Param("sound_speed", 1500.0, "nominal sound speed c0 in the FOA model", "m/s", low=1000.0, high=2000.0,
+          basis="the estimator's sound_speed"),
+    Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c in the FOA variance", "m/s", low=0.0, high=100.0,
+          basis="the estimator's sound_speed_std"),
+    Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True,
+          basis="the estimator's default_gps_position_std"),
+    Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True,
+          basis="the estimator's default_gps_velocity_std"),
+    Param("acoustic_only", False, "count the acoustic FOA noise only (eqs. 11-12), as the paper's planner; the estimator does not",
+          basis="the GPS-velocity term is ~300x the acoustic one in sigma: without it F1 ranks geometries for a sensor we do not have"),
+    Param("process_noise_variance", 1e-4, "posterior: AUV acceleration noise variance of the prediction over the horizon", "m^2/s^4", low=0.0, high=10.0,
+          basis="the estimator's accel_noise_variance default"),
+    Param("approach_range", 60.0, "optimized: farther than this (horizontally) from the AUV, close straight at it instead of optimising", "m", low=0.0, high=1e7, low_exclusive=True,
+          basis="case1, 600 s, seeds 0-2, second-half position RMSE: bands 150/100 m 3.0-4.9 m, 100/60 1.8-3.2, 80/40 2.0-3.3, 60/30 2.1-2.2, 40/20 2.5-3.5 (docs/planner.md); beyond ~150 m no window's CRLB is observable"),
+    Param("approach_release_range", 30.0, "the approach ends within this (hysteresis; below approach_range)", "m", low=0.0, high=1e7,
+          basis="with approach_range: the band the optimised geometry is flown in (docs/planner.md)"),
+    Param("approach_speed", 3.0, "approach speed (eq. 22's v_bar where that is faster)", "m/s", low=0.0, high=20.0,
+          basis="1.5x the AUV's 2 m/s: closes ~0.7-1 m/s, within usv_sim's 4 m/s limit; eq. 22's 2.3 m/s closes 0.1-0.3 m/s"),
+    Param("approach_max_lead", 60.0, "the approach aims where the AUV will be when the USV gets there, at most this far ahead", "s", low=0.0, high=1e5,
+          basis="a straight leg's minute; a turning AUV's prediction is not worth more"),
     Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["estimator", "usv_sim"], "lockstep participants whose outputs this node reads"),
@@ -66,14 +98,21 @@ class PlannerNode(Node):
         """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
         super().__init__("planner", **kwargs)
         self.params = p = declare_all(self, PARAMS)
+        acoustic_only = p["acoustic_only"]
         config = PlannerConfig(
             mode=p["mode"], seed=p["seed"], max_turn_rate=p["max_turn_rate"],
             min_reference_speed=p["min_reference_speed"], safe_speed=p["safe_speed"],
             safe_turn_rate=p["safe_turn_rate"], command_latency_steps=p["command_latency_steps"],
+            approach_range=p["approach_range"], approach_release_range=p["approach_release_range"],
+            approach_speed=p["approach_speed"], approach_max_lead=p["approach_max_lead"],
             cost=CostConfig(horizon=p["horizon"], window_size=p["window_size"], step_period=p["step_period"],
-                            weights=tuple(p["weights"]), carrier_frequency=p["carrier_frequency"],
-                            usv_velocity_std=p["usv_velocity_std"]),
+                            weights=tuple(p["weights"]), kind=p["cost"], normalise=p["normalise"],
+                            crlb_floor=p["crlb_floor"], distance_scale=p["distance_scale"],
+                            carrier_frequency=p["carrier_frequency"], sound_speed=p["sound_speed"],
+                            sound_speed_std=0.0 if acoustic_only else p["sound_speed_std"],
+                            model_delay=not acoustic_only, process_noise_variance=p["process_noise_variance"]),
             pso=PsoConfig(particles=p["particles"], iterations=p["iterations"]))
+        self._acoustic_only = acoustic_only
         try:
             self.planner = Planner(config)
         except ValueError as exc:
@@ -93,10 +132,13 @@ class PlannerNode(Node):
         self._fix = None            # (t, enu position)
         self._course = 0.0
         self._velocity = np.zeros(3)
+        self._position_cov = np.eye(3) * p["default_gps_position_std"] ** 2
+        self._velocity_cov = np.eye(3) * p["default_gps_velocity_std"] ** 2
         self._past_p, self._past_v = [], []
         self.last_command = None
         self.last_status = None
-        self.counters = {"gps_rejected": 0, "estimate_nonfinite": 0}
+        self.counters = {"gps_rejected": 0, "estimate_nonfinite": 0, "gps_covariance_defaulted": 0,
+                         "estimate_turn_rate_nonfinite": 0}
 
     # ---- inputs -------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix):
@@ -105,6 +147,14 @@ class PlannerNode(Node):
             self.counters["gps_rejected"] += 1
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
+        # The estimator's rule (estimator_node._on_fix): a fix without a usable covariance gets
+        # the default.
+        cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
+        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(cov))
+                or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0)):
+            self.counters["gps_covariance_defaulted"] += 1
+            cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
+        self._position_cov = cov
 
     def _on_vel(self, msg: TwistWithCovarianceStamped):
         v = msg.twist.twist.linear
@@ -113,6 +163,11 @@ class PlannerNode(Node):
             self.counters["gps_rejected"] += 1
             return
         self._velocity = vel
+        cov = np.array(msg.twist.covariance, dtype=float).reshape(6, 6)[:3, :3]
+        if not np.all(np.isfinite(cov)) or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0):
+            self.counters["gps_covariance_defaulted"] += 1
+            cov = np.eye(3) * self.params["default_gps_velocity_std"] ** 2
+        self._velocity_cov = cov
         if math.hypot(v.x, v.y) > 0.1:      # the course of a drifting USV is noise: keep the last
             self._course = math.atan2(v.y, v.x)
 
@@ -136,11 +191,24 @@ class PlannerNode(Node):
             self.counters["estimate_nonfinite"] += 1
             return "non-finite estimate"
         if est.status != AuvStateEstimate.STATUS_TRACKING:
-            return f"estimate not tracking (status {est.status})"
+            std = self._horizontal_std(est)
+            limit = self.params["steer_max_position_std"]
+            if not (est.status in (AuvStateEstimate.STATUS_INITIALIZING, AuvStateEstimate.STATUS_DEGRADED)
+                    and std is not None and std <= limit and limit > 0):
+                return f"estimate not tracking (status {est.status})"
         age = self._fix[0] - time_to_ns(est.header.stamp) * 1e-9
         if age > self.params["stale_timeout"]:
             return f"estimate stale ({age:.1f} s old)"
         return ""
+
+    @staticmethod
+    def _horizontal_std(est):
+        """The larger horizontal position std of an estimate, None if its covariance is unknown
+        or unusable."""
+        P = np.array(est.covariance, dtype=float).reshape(6, 6)
+        if not usable_covariance(P):
+            return None
+        return math.sqrt(max(P[0, 0], P[1, 1]))
 
     def plan(self):
         if self._fix is None:
@@ -160,7 +228,21 @@ class PlannerNode(Node):
         else:
             est = self.estimate
             x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
-            plan = self.planner.step(x_hat, usv_state, past_p, past_v, self._fix[0], usv_velocity=self._velocity)
+            turn_rate = float(getattr(est, "turn_rate", 0.0))
+            if not math.isfinite(turn_rate):
+                self.counters["estimate_turn_rate_nonfinite"] += 1
+                turn_rate = 0.0
+            zero = np.zeros((3, 3))
+            plan = self.planner.step(
+                x_hat, usv_state, past_p, past_v, self._fix[0], usv_velocity=self._velocity, turn_rate=turn_rate,
+                covariance=np.array(est.covariance, dtype=float).reshape(6, 6),
+                estimate_time=time_to_ns(est.header.stamp) * 1e-9,
+                usv_position_cov=zero if self._acoustic_only else self._position_cov,
+                usv_velocity_cov=zero if self._acoustic_only else self._velocity_cov)
+            if est.status != AuvStateEstimate.STATUS_TRACKING:
+                note = (f"steering by an estimate that is not tracking (status {est.status}, horizontal std "
+                        f"{self._horizontal_std(est):.0f} m)")
+                plan.reason = f"{plan.reason}; {note}" if plan.reason else note
         self._past_p.append(self._fix[1].copy())
         self._past_v.append(self._velocity.copy())
         del self._past_p[:-window], self._past_v[:-window]
@@ -177,7 +259,9 @@ class PlannerNode(Node):
         t_ns = round(self._fix[0] * 1e9)
         status.header.stamp.sec, status.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
         status.header.frame_id = "enu"
-        status.mode = plan.mode
+        # The approach is a phase of the optimized mode: PlannerStatus keeps the interface's mode
+        # names, and the reason (starting "approach:") says which phase flew the step.
+        status.mode = PlannerStatus.MODE_OPTIMIZED if plan.mode == APPROACH else plan.mode
         status.reason = plan.reason
         status.cost_f1, status.cost_f2, status.cost_f3, status.cost_total = (
             float(v) for v in (plan.f1, plan.f2, plan.f3, plan.total))

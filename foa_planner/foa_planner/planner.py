@@ -1,20 +1,29 @@
 """One planning step: the optimised trajectory (LDIW-PSO on the eqs. 17-22 cost), or one of
 the paper's baselines, or the safe pattern when there is no usable estimate.
 
-Pure numpy, no rclpy (planner_node wraps it). Modes:
+Pure numpy plus the compiled cost, no rclpy (planner_node wraps it). Modes:
 - `optimized`: bounds of eq. 22 on every step of the horizon, v in [0.9 v_bar, v_bar] with
   v_bar = 1.15 |v_u_xy| floored at `min_reference_speed` (a slow or stopped AUV), omega in
-  [-max_turn_rate, max_turn_rate]; warm start from the previous plan shifted by one step;
+  [-max_turn_rate, max_turn_rate]; warm start from the previous plan shifted by one step.
+  Approach phase (ours, not the paper's): while the USV is farther than `approach_range`
+  (horizontally) from the predicted AUV, it closes at `approach_speed` (eq. 22's v_bar when
+  0 or slower) straight at the point where it would meet the AUV (lead at most
+  `approach_max_lead` s) instead of optimising geometry, until it is within
+  `approach_release_range` (< approach_range: hysteresis, so that it does not flip each step);
 - `straight`: hold the course at v_bar;
 - `linear_follow`: steer straight at the AUV estimate (least turning);
 - `sin_follow_1..3`: steer at a point offset from the AUV across its track by
   A sin(2 pi t / period) (the three (A, period) pairs in config; _1 turns most often);
 - `safe_pattern` (not selectable, used when the estimate is missing, NaN, not tracking, or
   stale): a slow circle, whose changing geometry helps the estimator initialise.
+
+The AUV is predicted on a coordinated turn at the estimate's turn rate (prediction.py), from
+the estimate's own time to the planning time and over the horizon.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -22,11 +31,13 @@ from typing import Optional
 
 import numpy as np
 
-from foa_planner.cost import CostConfig, TrajectoryCost, predict_usv, wrap
-from foa_planner.pso import PsoConfig, minimise
+from foa_planner import prediction
+from foa_planner.cost import CostConfig, TrajectoryCost, predict_covariance, predict_usv, usable_covariance, wrap
+from foa_planner.pso import PsoConfig
 
 MODES = ("optimized", "straight", "linear_follow", "sin_follow_1", "sin_follow_2", "sin_follow_3")
 SAFE = "safe_pattern"
+APPROACH = "approach"
 
 
 @dataclass(frozen=True)
@@ -49,6 +60,10 @@ class PlannerConfig:
     # AUV estimate with it) and plans from there; a plan from "now" would be one step stale,
     # and a heading controller that ignores it overshoots every turn.
     command_latency_steps: int = 0
+    approach_range: float = 60.0          # [m] optimized: approach beyond this (inf: never)
+    approach_release_range: float = 30.0  # [m] ... until within this
+    approach_speed: float = 3.0           # [m/s] (at least v_bar)
+    approach_max_lead: float = 60.0       # [s] how far ahead of the AUV the approach aims at most
 
     def validate(self):
         if self.mode not in MODES:
@@ -60,6 +75,11 @@ class PlannerConfig:
             raise ValueError("three sin_follow amplitudes and positive periods are needed")
         if self.command_latency_steps not in (0, 1):
             raise ValueError(f"command_latency_steps must be 0 or 1, got {self.command_latency_steps}")
+        if not (0 <= self.approach_release_range < self.approach_range):
+            raise ValueError("approach_release_range must be >= 0 and below approach_range")
+        if not (self.approach_speed >= 0 and self.approach_max_lead >= 0):
+            raise ValueError("approach_speed and approach_max_lead must be >= 0")
+        self.cost.validate()
 
 
 @dataclass
@@ -86,6 +106,7 @@ class Planner:
         self._rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0x504C414E]))
         self._previous: Optional[np.ndarray] = None
         self._in_force: Optional[tuple] = None     # the last command issued (speed, turn rate)
+        self.approaching = False                   # the approach phase is engaged
 
     def reference_speed(self, x_hat) -> float:
         return max(self.config.speed_factor * math.hypot(x_hat[3], x_hat[4]), self.config.min_reference_speed)
@@ -98,9 +119,9 @@ class Planner:
         path = predict_usv(np.asarray(usv_state, dtype=float), inputs, cfg.cost.step_period)[:, :3]
         return Plan(cfg.safe_speed, cfg.safe_turn_rate, SAFE, reason, inputs=inputs, path=path)
 
-    def _ahead(self, x_hat, usv_state, past_positions, past_velocities, usv_velocity, now):
+    def _ahead(self, x_hat, covariance, usv_state, past_positions, past_velocities, usv_velocity, now, turn_rate):
         """The problem one step on: the USV moved by the command in force, the AUV estimate
-        propagated, the current USV state appended to the measured past."""
+        (and its covariance) predicted, the current USV state appended to the measured past."""
         T0 = self.config.cost.step_period
         speed, turn = self._in_force
         psi = usv_state[3]
@@ -110,54 +131,107 @@ class Planner:
                           usv_state[2], psi + turn * T0])
         past_p = np.concatenate([np.asarray(past_positions, dtype=float)[1:], usv_state[None, :3]])
         past_v = np.concatenate([np.asarray(past_velocities, dtype=float)[1:], velocity[None, :]])
-        x_ahead = x_hat.copy()
-        x_ahead[:3] += T0 * x_hat[3:]
-        return x_ahead, ahead, past_p, past_v, now + T0
+        x_ahead = prediction.predict_auv(x_hat, turn_rate, [T0])[0]
+        if covariance is not None:
+            covariance = predict_covariance(covariance, T0, turn_rate, self.config.cost.process_noise_variance)
+        return x_ahead, covariance, ahead, past_p, past_v, now + T0
 
-    def step(self, x_hat, usv_state, past_positions, past_velocities, now: float, usv_velocity=None) -> Plan:
+    def step(self, x_hat, usv_state, past_positions, past_velocities, now: float, usv_velocity=None,
+             turn_rate: float = 0.0, covariance=None, estimate_time: Optional[float] = None,
+             usv_position_cov=None, usv_velocity_cov=None) -> Plan:
         """The command to issue now. usv_velocity: the measured USV velocity now (enu), used
-        for the one-step look-ahead (default: the command in force)."""
+        for the one-step look-ahead (default: the command in force); turn_rate: the AUV's
+        [rad/s, CCW] (AuvStateEstimate.turn_rate); covariance: (6, 6) of x_hat (the posterior
+        cost's prior); estimate_time: the time x_hat refers to (default: now), the estimate is
+        predicted from there to now; usv_position_cov / usv_velocity_cov: the GPS covariances
+        (3, 3) in the FOA variance (default: the cost config's)."""
         x_hat = np.asarray(x_hat, dtype=float)
         usv_state = np.asarray(usv_state, dtype=float)
         if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
             return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
         cfg = self.config
+        turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
+        reason = ""
+        cost_cfg = cfg.cost
+        if covariance is not None:
+            covariance = np.asarray(covariance, dtype=float).reshape(6, 6)
+            if not usable_covariance(covariance):
+                covariance = None
+        if cost_cfg.kind == "posterior" and covariance is None:
+            cost_cfg = dataclasses.replace(cost_cfg, kind="crlb")
+            reason = "no usable estimate covariance: windowed CRLB this step"
+        if estimate_time is not None and estimate_time != now:
+            dt = now - estimate_time
+            x_hat = prediction.predict_auv(x_hat, turn_rate, [dt])[0]
+            if covariance is not None:
+                covariance = predict_covariance(covariance, dt, turn_rate, cost_cfg.process_noise_variance)
         if cfg.command_latency_steps and self._in_force is not None:
-            x_hat, usv_state, past_positions, past_velocities, now = self._ahead(
-                x_hat, usv_state, past_positions, past_velocities, usv_velocity, now)
-        K = cfg.cost.horizon + 1
+            x_hat, covariance, usv_state, past_positions, past_velocities, now = self._ahead(
+                x_hat, covariance, usv_state, past_positions, past_velocities, usv_velocity, now, turn_rate)
+        K = cost_cfg.horizon + 1
         v_bar = self.reference_speed(x_hat)
         started = time.perf_counter()
-        if cfg.mode == "optimized":
+        problem = TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, cost_cfg, turn_rate=turn_rate,
+                                 covariance=covariance, usv_position_cov=usv_position_cov,
+                                 usv_velocity_cov=usv_velocity_cov)
+        mode = cfg.mode
+        iterations = evaluations = 0
+        if cfg.mode == "optimized" and self._approach(x_hat, usv_state):
+            mode = APPROACH
+            separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
+            speed = max(cfg.approach_speed, v_bar)
+            inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
+            self._previous = None
+            reason = (f"approach: USV {separation:.0f} m from the AUV (engages beyond {cfg.approach_range:g} m, "
+                      f"releases within {cfg.approach_release_range:g} m)")
+        elif cfg.mode == "optimized":
             lower = np.tile([cfg.lower_speed_fraction * v_bar, -cfg.max_turn_rate], K)
             upper = np.tile([v_bar, cfg.max_turn_rate], K)
             initial = None
             if self._previous is not None:
                 shifted = np.concatenate([self._previous[1:], self._previous[-1:]])
                 initial = shifted.ravel()[None, :]
-
-            problem = TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, cfg.cost)
-
-            def cost(flat):
-                return problem(flat.reshape(-1, K, 2)).total
-
-            result = minimise(cost, lower, upper, cfg.pso, self._rng, initial=initial)
+            result = problem.solve(lower, upper, cfg.pso, self._rng, initial=initial)
             inputs = result.best.reshape(K, 2)
             iterations, evaluations = result.iterations, result.evaluations
             if not np.isfinite(result.best_cost):
                 return self.safe(usv_state, "no finite cost in the swarm (unobservable geometry)")
+            self._previous = inputs
         else:
             inputs = np.tile(self._baseline_input(x_hat, usv_state, v_bar, now), (K, 1))
-            iterations = evaluations = 0
+            self._previous = None
         solve_time = time.perf_counter() - started
-        terms = TrajectoryCost(x_hat, usv_state, past_positions, past_velocities, cfg.cost)(inputs[None])
-        self._previous = inputs if cfg.mode == "optimized" else None
-        path = predict_usv(usv_state, inputs, cfg.cost.step_period)[:, :3]
+        terms = problem(inputs[None])
+        path = predict_usv(usv_state, inputs, cost_cfg.step_period)[:, :3]
         speed = float(np.clip(inputs[0, 0], 0.0, None))
         turn = float(np.clip(inputs[0, 1], -cfg.max_turn_rate, cfg.max_turn_rate))
         self._in_force = (speed, turn)
-        return Plan(speed, turn, cfg.mode, "", float(terms.f1[0]), float(terms.f2[0]), float(terms.f3[0]),
+        return Plan(speed, turn, mode, reason, float(terms.f1[0]), float(terms.f2[0]), float(terms.f3[0]),
                     float(terms.total[0]), solve_time, iterations, evaluations, inputs, path)
+
+    def _approach(self, x_hat, usv_state) -> bool:
+        """Whether the approach phase is engaged this step (with hysteresis)."""
+        cfg = self.config
+        separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
+        if self.approaching:
+            self.approaching = separation > cfg.approach_release_range
+        else:
+            self.approaching = separation > cfg.approach_range
+        return self.approaching
+
+    def _approach_input(self, x_hat, usv_state, speed, turn_rate):
+        """[speed, turn rate] straight at the meeting point: the AUV predicted (at its turn
+        rate) by the time t the USV needs to get there at `speed`, t <= approach_max_lead."""
+        cfg = self.config
+        lead = 0.0
+        target = x_hat[:2]
+        for _ in range(8):      # fixed point of t = |p_u(t) - p_s| / speed
+            lead = min(math.hypot(target[0] - usv_state[0], target[1] - usv_state[1]) / speed, cfg.approach_max_lead)
+            target = prediction.predict_auv(x_hat, turn_rate, [lead])[0, :2]
+        bearing = math.atan2(target[1] - usv_state[1], target[0] - usv_state[0])
+        turn = float(np.clip(wrap(bearing - usv_state[3]) / cfg.cost.step_period, -cfg.max_turn_rate,
+                             cfg.max_turn_rate))
+        return np.array([speed, turn])
 
     def _baseline_input(self, x_hat, usv_state, v_bar, now):
         cfg = self.config

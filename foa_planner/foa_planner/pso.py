@@ -4,6 +4,10 @@ Pure numpy, no rclpy. Minimises a cost over a box: every particle is clipped int
 after every move, a particle whose cost is not finite never becomes a personal or global best,
 and the swarm is seeded (a run is a function of its seed). `initial` lets a caller warm-start
 some particles (the previous plan shifted by one step).
+
+The planner's own cost runs this same algorithm compiled (window_kernel.ldiw_pso, through
+cost.TrajectoryCost.solve) on the same random draws (`swarm_draws`), so both give the same
+plan; this module stays the reference and the solver for any other cost.
 """
 
 from __future__ import annotations
@@ -33,6 +37,18 @@ class PsoResult:
     evaluations: int
 
 
+def swarm_draws(config: PsoConfig, rng: np.random.Generator, dim: int):
+    """Every random number one minimisation uses, in the order minimise draws them: the
+    initial positions (n, D), the initial velocities (n, D), then r1 and r2 of every iteration
+    (iterations, 2, n, D)."""
+    n = config.particles
+    draws = rng.random((2 + 2 * config.iterations) * n * dim)      # one call: the same stream
+    x = draws[:n * dim].reshape(n, dim)
+    v = draws[n * dim:2 * n * dim].reshape(n, dim)
+    r = draws[2 * n * dim:].reshape(config.iterations, 2, n, dim)
+    return x, v, r
+
+
 def minimise(cost: Callable[[np.ndarray], np.ndarray], lower, upper, config: PsoConfig,
              rng: np.random.Generator, initial: Optional[np.ndarray] = None) -> PsoResult:
     """cost: (P, D) -> (P,) evaluated for the whole swarm at once."""
@@ -42,19 +58,20 @@ def minimise(cost: Callable[[np.ndarray], np.ndarray], lower, upper, config: Pso
         raise ValueError("PSO bounds must be finite with lower <= upper")
     n, dim = config.particles, lower.size
     span = upper - lower
-    x = lower + rng.random((n, dim)) * span
+    x_draws, v_draws, r_draws = swarm_draws(config, rng, dim)
+    x = lower + x_draws * span
     if initial is not None:
         initial = np.clip(np.atleast_2d(np.asarray(initial, dtype=float)), lower, upper)[:n]
         x[: len(initial)] = initial
     vmax = config.max_velocity_fraction * span
-    v = (rng.random((n, dim)) * 2 - 1) * vmax
+    v = (v_draws * 2 - 1) * vmax
     f = _safe(cost(x))
     pbest, pcost = x.copy(), f.copy()
     g = int(np.argmin(pcost))
     evaluations = n
     for it in range(config.iterations):
         w = config.inertia_start + (config.inertia_end - config.inertia_start) * it / max(config.iterations - 1, 1)
-        r1, r2 = rng.random((n, dim)), rng.random((n, dim))
+        r1, r2 = r_draws[it, 0], r_draws[it, 1]
         v = w * v + config.cognitive * r1 * (pbest - x) + config.social * r2 * (pbest[g] - x)
         v = np.clip(v, -vmax, vmax)
         x = np.clip(x + v, lower, upper)

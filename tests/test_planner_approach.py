@@ -1,0 +1,134 @@
+"""The approach phase: farther than approach_range from the (predicted) AUV the optimized
+planner closes at the approach speed straight at the meeting point instead of optimising
+geometry, and hands back to the optimiser within approach_release_range (hysteresis); core
+(Planner, noise-free loop) and node (planner_node's status and command)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from foa_planner.cost import CostConfig, wrap
+from foa_planner.planner import APPROACH, Planner, PlannerConfig
+from foa_planner.pso import PsoConfig
+
+T0 = 3.0
+RANGE, RELEASE = PlannerConfig().approach_range, PlannerConfig().approach_release_range
+
+
+def _fly(steps, usv, auv=(0.0, 0.0, -100.0, 2.0, 0.0, 0.0), drift_speed=None, **cfg):
+    """Close the loop on the planner alone (eq. 2 without noise). drift_speed: replace the
+    optimised command by a slow straight drift (to open the gap on purpose)."""
+    planner = Planner(PlannerConfig(cost=CostConfig(step_period=T0), pso=PsoConfig(particles=16, iterations=8),
+                                    **cfg))
+    x, s = np.array(auv, dtype=float), np.array(usv, dtype=float)
+    past_p = [s[:3] - (7 - i) * T0 * np.array([math.cos(s[3]), math.sin(s[3]), 0]) * 2 for i in range(7)]
+    past_v = [np.array([2 * math.cos(s[3]), 2 * math.sin(s[3]), 0.0])] * 7
+    log = []
+    for k in range(steps):
+        plan = planner.step(x, s, np.array(past_p[-7:]), np.array(past_v[-7:]), k * T0)
+        speed, turn = plan.speed, plan.turn_rate
+        if drift_speed is not None and plan.mode != APPROACH:
+            speed, turn = drift_speed, wrap(math.atan2(x[4], x[3]) - s[3]) / T0
+        log.append((plan.mode, math.hypot(s[0] - x[0], s[1] - x[1]), plan))
+        past_p.append(s[:3].copy())
+        past_v.append(np.array([speed * math.cos(s[3]), speed * math.sin(s[3]), 0.0]))
+        s = s + np.array([speed * math.cos(s[3]) * T0, speed * math.sin(s[3]) * T0, 0.0, turn * T0])
+        x = x + np.concatenate([x[3:] * T0, np.zeros(3)])
+    return log
+
+
+def test_far_usv_approaches_at_the_approach_speed_then_optimises():
+    log = _fly(200, usv=(-400.0, -150.0, 0.0, 2.0))     # 430 m away, heading away from the AUV
+    modes = [m for m, _, _ in log]
+    assert modes[0] == APPROACH
+    first = log[0][2]
+    assert first.speed == pytest.approx(3.0) and "approach" in first.reason
+    assert np.all(np.isfinite(first.path)) and first.evaluations == 0
+    released = modes.index("optimized")
+    # It closed on the AUV, and handed over only once within the release range.
+    assert log[released][1] < RELEASE + 3.0 * T0
+    assert all(d > RELEASE for m, d, _ in log[:released - 1])
+    assert log[released][1] < 0.4 * log[0][1]
+
+
+def test_approach_heads_for_the_meeting_point_ahead_of_the_auv():
+    planner = Planner(PlannerConfig())
+    x_hat = np.array([0.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    usv = np.array([0.0, -300.0, 0.0, math.pi / 2])      # abeam, heading at the AUV's position now
+    plan = planner.step(x_hat, usv, np.tile(usv[:3], (7, 1)), np.zeros((7, 3)), 0.0)
+    assert plan.mode == APPROACH
+    assert plan.turn_rate < 0        # turns right (east): towards where the AUV will be
+
+
+def test_hysteresis_releases_within_the_release_range_and_reengages_beyond_the_approach_range():
+    # The USV drifts at 1.6 m/s whenever it is optimising: it falls back until the approach
+    # engages beyond RANGE, closes to RELEASE, falls back again...
+    log = _fly(400, usv=(-60.0, 0.0, 0.0, 0.0), drift_speed=1.6)
+    modes = np.array([m == APPROACH for m, _, _ in log])
+    dist = np.array([d for _, d, _ in log])
+    starts = np.flatnonzero(modes[1:] & ~modes[:-1]) + 1
+    ends = np.flatnonzero(~modes[1:] & modes[:-1]) + 1
+    assert len(starts) >= 2 and len(ends) >= 2
+    for i in starts:
+        assert RANGE < dist[i] < RANGE + 2 * T0 * 0.5 + 1.0      # engaged right after crossing RANGE
+    for i in ends:
+        assert dist[i] <= RELEASE                                # released once within RELEASE
+    # Between release and re-engagement it optimises at separations inside the band.
+    between = dist[~modes]
+    assert np.any((between > RELEASE) & (between < RANGE))
+
+
+def test_approach_disabled_beyond_any_range_and_for_baselines():
+    log = _fly(5, usv=(-400.0, 0.0, 0.0, 0.0), approach_range=1e6, approach_release_range=1e5)
+    assert all(m == "optimized" for m, _, _ in log)
+    log = _fly(5, usv=(-400.0, 0.0, 0.0, 0.0), mode="linear_follow")
+    assert all(m == "linear_follow" for m, _, _ in log)
+    with pytest.raises(ValueError, match="approach_release_range"):
+        PlannerConfig(approach_range=100.0, approach_release_range=120.0).validate()
+
+
+def test_node_reports_the_approach(ros_context):
+    """planner_node flies the approach far from the AUV and says so: the status keeps the
+    interface's mode name (optimized, the approach is its phase) and its reason starts
+    "approach:"; within the release range it optimises again."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from foa_interfaces.msg import AuvStateEstimate
+    from foa_planner.node import PlannerNode
+
+    node = PlannerNode(context=ros_context, parameter_overrides=[Parameter("particles", value=8),
+                                                                 Parameter("iterations", value=4)])
+    try:
+        published = []
+        publish = node._publish
+
+        def capture(plan):
+            published.append(plan)
+            publish(plan)
+
+        node._publish = capture
+        node._velocity = np.array([2.0, 0.0, 0.0])
+        est = AuvStateEstimate()
+        est.status = AuvStateEstimate.STATUS_TRACKING
+        est.position.z = -100.0
+        est.velocity.x = 2.0
+        est.covariance = list(np.diag([4.0, 4.0, 1.0, 0.01, 0.01, 0.001]).ravel())
+        for t, (x, y) in [(0.0, (-300.0, 0.0)), (3.0, (-20.0, 5.0))]:
+            est.header.stamp.sec = int(t)
+            node._fix = (t, np.array([x, y, 0.0]))
+            node.estimate = est
+            node.plan()
+        far, near = published
+        assert far.mode == APPROACH and far.speed == pytest.approx(3.0) and "approach" in far.reason
+        assert near.mode == "optimized"
+        # (the last status published is near's; check far's by planning it again)
+        assert node.last_status.mode == "optimized" and not node.last_status.reason.startswith("approach")
+        est.header.stamp.sec = 6
+        node._fix = (6.0, np.array([-300.0, 0.0, 0.0]))
+        node.plan()
+        assert node.last_status.mode == "optimized" and node.last_status.reason.startswith("approach:")
+        assert node.last_command.linear.x == pytest.approx(3.0)
+    finally:
+        node.destroy_node()
