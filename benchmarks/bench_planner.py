@@ -63,7 +63,26 @@ def step_times(kind, steps):
     return statistics.median(times)
 
 
+def _quiet_pyswarms():
+    """pyswarms configures logging at import and at every optimiser built: a file handler on
+    ./report.log (empty, left in whatever folder this runs from) unless LOG_CFG names a
+    config. Ours keeps logging as it is."""
+    import atexit
+    import os
+    import shutil
+    import tempfile
+
+    if "LOG_CFG" in os.environ:
+        return
+    tmp = tempfile.mkdtemp(prefix="bench_planner_")
+    atexit.register(shutil.rmtree, tmp, True)
+    log_cfg = pathlib.Path(tmp) / "pyswarms_logging.yaml"
+    log_cfg.write_text("version: 1\ndisable_existing_loggers: false\n")
+    os.environ["LOG_CFG"] = str(log_cfg)
+
+
 def compare_pyswarms(kind):
+    _quiet_pyswarms()
     import pyswarms as ps
 
     cfg = PlannerConfig(cost=CostConfig(kind=kind))
