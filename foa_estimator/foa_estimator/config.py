@@ -75,8 +75,9 @@ class EstimatorConfig:
     # The models: a leg under speed/heading control (constant velocity, 1e-5 m^2/s^4: 3 mm/s^2),
     # a coordinated turn that estimates its turn rate (1e-4 m^2/s^4 for speed changes in the
     # turn), and a manoeuvre that is neither (constant velocity, 1e-2 m^2/s^4: 0.1 m/s^2, a
-    # speed change or a turn the turn model has not yet caught). Measured:
-    # benchmarks/compare_motion_models.py (legs and turns) and tests/test_estimator_imm.py.
+    # speed change or a turn the turn model has not yet caught). Measured on 24 randomised
+    # turning AUVs (benchmarks/bench_turning_scenarios.py): 3-sigma coverage 0.68, median RMSE
+    # 7.1 m; the two constant-velocity models alone 0.33, 75.6 m.
     imm_model_names: Tuple[str, ...] = ("cv_steady", "coordinated_turn", "cv_manoeuvre")
     # sigma_u_a^2 of each model [m^2/s^4].
     imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-2)
@@ -88,9 +89,10 @@ class EstimatorConfig:
     # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
     # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
     # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004
-    # rad/s over a 3 s ping interval. With w weakly observable from FOA alone, a looser w (1e-5
-    # with a 0.03 rad/s prior) catches turns as well but also explains a straight AUV seen
-    # from a circling USV as a turn (tests/test_estimator_foreign.py, circle #41).
+    # rad/s over a 3 s ping interval. w is weakly observable from FOA alone: a looser w (1e-5
+    # with a 0.03 rad/s prior) catches turns as well (coverage 0.67 in the benchmark above) but
+    # explains a straight AUV seen from a circling USV as a turn (tests/test_estimator_foreign.py,
+    # circle #41); a tighter one (2e-6, 0.015 rad/s: 0.72) loses a straight weave (#40).
     imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 0.0)
     # [rad/s] std of the turn rate when the AUV enters a turn (what a constant-velocity model
     # hands the turn model at mixing: w = 0 +- this; survey AUVs turn at 0.01-0.05 rad/s).
