@@ -225,9 +225,11 @@ def main():
         med = statistics.median(t)
         print(f"{method} (cv): add_foa median {med * 1e3:.3f} ms over {len(t)} FOAs, {med / baseline:.1f} x FilterPy's "
               f"update" + (f" (target <= 0.15 ms: ratio {med / 0.15e-3:.2f})" if method == "iterated_ekf" else ""))
-    t, _, _ = update_times("iterated_ekf", motion_model="imm")
-    med_imm = statistics.median(t)
-    med_cv = statistics.median(update_times("iterated_ekf")[0])
+    imm_t, cv_t = [], []
+    for _ in range(5):      # alternating rounds: a change in the machine's load hits both alike
+        imm_t += update_times("iterated_ekf", motion_model="imm", repeats=1)[0]
+        cv_t += update_times("iterated_ekf", repeats=1)[0]
+    med_imm, med_cv = statistics.median(imm_t), statistics.median(cv_t)
     print(f"iterated_ekf + imm (the node's default, 3 models): add_foa median {med_imm * 1e3:.3f} ms, "
           f"{med_imm / baseline:.1f} x FilterPy's update, {med_imm / med_cv:.2f} x the single CV model "
           f"(target <= 2)")

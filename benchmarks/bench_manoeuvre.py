@@ -66,17 +66,21 @@ def band_text(values):
     return f"{values.mean():7.2f} [{low:.2f}, {high:.2f}] {mark} (n={values.size})"
 
 
-def update_time():
+def update_time(rounds=5):
     """Median add_foa time [ms] in the filter phase: the default IMM and one CV model (the
-    estimator benchmark's measurement, benchmarks/bench_estimator.py)."""
+    estimator benchmark's measurement, benchmarks/bench_estimator.py), measured in alternating
+    rounds so that a change in the machine's load hits both alike."""
     import pathlib
     import sys
 
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
     from bench_estimator import update_times
 
-    return {label: statistics.median(update_times("iterated_ekf", motion_model=label)[0]) * 1e3
-            for label in ("cv", "imm")}
+    samples = {"cv": [], "imm": []}
+    for _ in range(rounds):
+        for label in samples:
+            samples[label] += update_times("iterated_ekf", motion_model=label, repeats=1)[0]
+    return {label: statistics.median(t) * 1e3 for label, t in samples.items()}
 
 
 def main():

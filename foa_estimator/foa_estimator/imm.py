@@ -53,11 +53,11 @@ class ImmMotion:
     def size(self) -> int:
         return len(self.names)
 
-    @property
-    def manoeuvre(self) -> np.ndarray:
-        """(M,) bool: the models that describe a manoeuvre (a turn rate, or more acceleration
-        noise than the quietest constant-velocity model)."""
-        return (self.turn_rate_noises > 0.0) | (self.accel_variances > self.accel_variances.min())
+    def __post_init__(self):
+        # (M,) 1.0 for the models that describe a manoeuvre (a turn rate, or more acceleration
+        # noise than the quietest model), else 0.0.
+        object.__setattr__(self, "manoeuvre", ((self.turn_rate_noises > 0.0) | (
+            self.accel_variances > self.accel_variances.min())).astype(float))
 
 
 _MOTIONS: dict = {}
@@ -202,6 +202,15 @@ def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     return means, covs, mu
 
 
+def _posterior(mot, j, xs, Ps, x6, P6, prior_var, means_out, covs_out):
+    """Model j's 7-state after an update of its six states to (x6, P6): carried to its w
+    (exact: the measurements see the six) for a turn model, w = 0 +- the prior for a CV one."""
+    if mot.turn_rate_noises[j] > 0.0:
+        means_out[j], covs_out[j] = compiled.lift_update(xs[j], Ps[j], x6, P6)
+    else:
+        means_out[j] = constant_velocity_state(x6, P6, prior_var, covs_out[j])
+
+
 def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_window: int, floor: float):
     """One mode through one FOA. depth(x, P, count) -> (x, P, reports used) applies the depth
     reports (count: whether its gated reports are counted, once per mode); update(x, P) ->
@@ -217,13 +226,6 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
     new_means, new_covs = np.empty((m, 7)), np.empty((m, 7, 7))
     lls = np.empty(m)
 
-    def posterior(j, x6, P6):
-        # The six states' update carried to the model's w (exact: the measurements see the six).
-        if mot.turn_rate_noises[j] > 0.0:
-            return compiled.lift_update(xs[j], Ps[j], x6, P6)
-        out = np.empty((7, 7))
-        return constant_velocity_state(x6, P6, prior_var, out), out
-
     for j in range(m):
         x, P, n = depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), j == lead)
         if j == lead:
@@ -233,14 +235,15 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
         undefined |= o.outcome == UNDEFINED
         accepted |= o.outcome == ACCEPTED
         # (an undefined or gated FOA leaves the model predicted: o.x, o.P are x, P)
-        new_means[j], new_covs[j] = posterior(j, o.x, o.P)
+        _posterior(mot, j, xs, Ps, o.x, o.P, prior_var, new_means, new_covs)
         lls[j] = o.log_likelihood
     if undefined:
         # The model is undefined at some model's prior (a degenerate geometry): no information
         # from this FOA for any model.
         for j in range(m):
             if outcomes[j].outcome != UNDEFINED:
-                new_means[j], new_covs[j] = posterior(j, *depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), False)[:2])
+                x6, P6, _ = depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), False)
+                _posterior(mot, j, xs, Ps, x6, P6, prior_var, new_means, new_covs)
         new_mu, log_lambda, x, P = finish(c, np.zeros(m), False, new_means, new_covs)
         log_lambda, nis, code = 0.0, math.nan, UNDEFINED
     else:

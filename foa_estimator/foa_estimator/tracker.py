@@ -375,9 +375,13 @@ class FoaTracker:
         probabilities, moment-matched output; the weight grows by log sum_j c_j L_j."""
         cfg = self.config
         if cfg.motion_model == "imm":
+            reports = self._depth_reports(state.depth_cursor, obs.time)
+
             def depth(x, P, count):
+                if not reports:
+                    return x, P, 0
                 before = self.counters["depth_gated_outlier"]
-                result = self._depth_updates(x, P, state.depth_cursor, obs.time)
+                result = self._apply_depths(x, P, reports, obs.time)
                 if not count:
                     self.counters["depth_gated_outlier"] = before
                 return result
@@ -407,8 +411,10 @@ class FoaTracker:
         """The published mode's probability of its manoeuvre models (imm.ImmMotion.manoeuvre)."""
         if not self.state.hypotheses:
             return 0.0
-        _, probabilities = self.model_probabilities()
-        return float(np.dot(probabilities, imm.motion(self.config).manoeuvre))
+        mot = imm.motion(self.config)
+        h = max(self.state.hypotheses, key=lambda k: k.log_weight)
+        probabilities = h.model_probabilities if len(h.model_probabilities) == mot.size else mot.initial
+        return float(np.dot(probabilities, mot.manoeuvre))
 
     def turn_rate(self) -> float:
         """The published mode's turn rate [rad/s, CCW]: sum_j mu_j w_j over its motion models
@@ -421,23 +427,24 @@ class FoaTracker:
         return float(np.dot(h.model_probabilities, h.model_means[:, 6]))
 
     def _depth_updates(self, x, P, cursor, now):
+        return self._apply_depths(x, P, self._depth_reports(cursor, now), now)
+
+    def _depth_reports(self, cursor, now):
+        """The depth reports an update at `now` applies, in order: those since the cursor (the
+        rolling sequential EKF: the newest only, reused at every window)."""
+        if self.updater.reuses_newest_depth:
+            newest = self._newest_depth(now)
+            return [] if newest is None else [newest]
+        return [d for d in self.depths if cursor < d.time <= now + 1e-9]
+
+    def _apply_depths(self, x, P, reports, now):
         used = 0
-        rolling = self.updater.reuses_newest_depth
-        newest = self._newest_depth(now)
-        for d in self.depths:
-            if not (cursor < d.time <= now + 1e-9):
-                continue
-            if rolling and d is not newest:
-                continue
+        for d in reports:
             x, P, ok = self.updater.depth_update(x, P, d, now)
             if ok:
                 used += 1
             else:
                 self.counters["depth_gated_outlier"] += 1
-        if rolling and newest is not None and newest.time <= cursor:
-            # The paper's window always holds the latest depth, used again at every window.
-            x, P, ok = self.updater.depth_update(x, P, newest, now)
-            used += int(ok)
         return x, P, used
 
     def _newest_depth(self, now):

@@ -129,6 +129,19 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
     return 0, x_new, compiled.make_pd(P_new, min_variance), nis, S0
 
 
+@njit(cache=True)
+def _depth_update(x, P, dtau, value, variance, gate, floor):
+    """(x, P, accepted) after the depth report value = z + dtau vz (gated on its NIS)."""
+    H = np.zeros(6)
+    H[2], H[5] = 1.0, dtau
+    innovation = value - (x[2] + dtau * x[5])
+    S = P[2, 2] + dtau * (P[2, 5] + P[5, 2]) + dtau * dtau * P[5, 5] + variance
+    if innovation * innovation / S > gate:
+        return x, P, False
+    x_new, P_new, _ = compiled.joseph_update(x, P, innovation, H, variance)
+    return x_new, compiled.make_pd(P_new, floor), True
+
+
 class Updater:
     """Base of the FOA updaters: `update(x, P, obs, window, now)` with x, P predicted to the
     newest FOA's time `now`; `window`: the FOAs of the current window, oldest first, the newest
@@ -150,14 +163,8 @@ class Updater:
 
     def depth_update(self, x, P, depth: DepthObservation, now):
         """One depth report z(t_d) = z + (t_d - now) vz: (x, P, accepted)."""
-        H = np.zeros(6)
-        H[2], H[5] = 1.0, depth.time - now
-        innovation = -depth.depth - float(H @ x)
-        S = float(H @ P @ H + depth.variance)
-        if innovation ** 2 / S > self.depth_gate:
-            return x, P, False
-        x, P, _ = compiled.joseph_update(x, P, innovation, H, depth.variance)
-        return x, compiled.make_pd(P, self.config.min_variance), True
+        return _depth_update(x, P, depth.time - now, -depth.depth, depth.variance, self.depth_gate,
+                             self.config.min_variance)
 
     @property
     def reuses_newest_depth(self) -> bool:
