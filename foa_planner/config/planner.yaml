@@ -10,13 +10,14 @@ planner:
     window_size: 8  # FOA window N of the CRLB (>= 6, <= 100)
     step_period: 3.0  # planning step = ping interval T0 [s] (> 0, <= 600)
     weights: [1.0, 0.1, 1.0]  # cost weights alpha1 (F1), alpha2 (F2), alpha3 (F3) of the scaled terms (the paper's values; with normalise they mean what the paper says at our ranges)
-    # basis: closed loop, case1 and case3, 600 s and 3600 s: see docs/planner.md
+    # basis: the paper's; in the closed loop (case1 and case3, 600 s x 3 seeds and 3600 s,
+    # docs/planner.md) the posterior is no better
     cost: "crlb"  # information term F1: crlb (the paper's windowed CRLB, eq. 17) or posterior (the estimate's covariance propagated plus the planned FOAs' information; needs the estimate covariance, falls back to crlb for a step without one) (one of crlb, posterior)
     # basis: at 100-400 m the raw F2 (d1 + d2) is 100-800 m per step and swamps F1 and F3 at the
     # paper's weights; docs/planner.md
     normalise: true  # scale F1, F2, F3 to the paper's ranges at the operating range (false: the paper's raw sum)
-    # basis: with the estimator's FOA noise a window's F1 is 1e2-1e3 m at 50-150 m and capped (1e4
-    # m) beyond: the log spreads that over 0.3-1
+    # basis: with the estimator's FOA noise a window's F1 is ~90-330 m within ~100 m of the AUV
+    # and capped (1e4 m) from ~200 m: the log spreads that over 0.3-1
     crlb_floor: 10.0  # crlb, normalise: F1' = log(F1 / floor) / log(unobservable_f1 / floor) per window, clipped to [0, 1] [m] (> 0, <= 1000000)
     # basis: the paper's F2 of 1-10 m per step maps to 2.5-10 (alpha2 F2' 0.25-1) at 100-400 m
     # behind the AUV
