@@ -10,7 +10,8 @@ Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same n
 discovery) with the run config foa_bringup/config/run.yaml, the case, the seed and the
 variant's estimator parameters on top. A turn is where the AUV truth's turn rate (from its
 velocity) exceeds 0.003 rad/s; a leg everywhere else. Variants:
-- imm: the estimator's default (steady CV, coordinated turn estimating its rate, manoeuvre CV);
+- imm: the estimator's default (steady CV, left and right coordinated turns, manoeuvre CV);
+- imm_one_turn: one coordinated-turn model starting its turns from 0 +- 0.02 rad/s;
 - imm_cv_pair: the IMM of the two constant-velocity models alone (the previous default);
 - cv: one constant-velocity model at the run config's 1e-2 m^2/s^4.
 The divergence test is model.md's (foa_analysis.metrics.diverged).
@@ -32,9 +33,13 @@ from foa_bringup.graph import run_direct  # noqa: E402
 
 VARIANTS = {
     "imm": [],
+    "imm_one_turn": ["estimator.imm_model_names=[cv_steady,coordinated_turn,cv_manoeuvre]",
+                     "estimator.imm_accel_noise_variances=[1e-5,1e-4,1e-2]",
+                     "estimator.imm_mean_sojourn=[100.0,40.0,40.0]", "estimator.imm_turn_rate_noises=[0.0,5e-6,0.0]",
+                     "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.0]"],
     "imm_cv_pair": ["estimator.imm_model_names=[cv_steady,cv_manoeuvre]",
                     "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_mean_sojourn=[100.0,40.0]",
-                    "estimator.imm_turn_rate_noises=[0.0,0.0]"],
+                    "estimator.imm_turn_rate_noises=[0.0,0.0]", "estimator.imm_turn_rate_prior_means=[0.0,0.0]"],
     "cv": ["estimator.motion_model=cv"],
 }
 TURNING = 0.003   # [rad/s] truth turn rate above which an estimate counts as in a turn

@@ -9,9 +9,11 @@ A scenario (tests/scenario.py: auv_sim's kinematics, usv_sim's channel and GPS):
 rad/s either way, each followed by 40-150 s straight; the USV orbits the moving AUV at 80 m;
 FOA, sound-speed (1 m/s), GPS (0.5 m, 0.02 m/s) noise, 20 % depth loss. None of these rates is
 one the estimator was set to. The variants:
-- imm: the estimator's default (steady CV, coordinated turn estimating its rate, manoeuvre CV);
-- imm_loose_turn: the turn model with a looser rate (1e-5 rad^2/s^3, prior 0.03 rad/s);
-- imm_tight_turn: a tighter one (2e-6 rad^2/s^3, prior 0.015 rad/s);
+- imm: the estimator's default (steady CV, left and right coordinated turns estimating their
+  rate from a start of +-0.03 rad/s, manoeuvre CV);
+- imm_one_turn: one coordinated-turn model starting its turns from 0 +- 0.02 rad/s;
+- imm_loose_turn / imm_tight_turn: that one turn model with a looser (1e-5 rad^2/s^3, 0.03
+  rad/s) or tighter (2e-6, 0.015) rate;
 - imm_cv_pair: the two constant-velocity models alone (the previous default).
 """
 
@@ -33,12 +35,18 @@ from foa_estimator import EstimatorConfig, FoaTracker  # noqa: E402
 
 T0 = 3.0
 LIMIT = chi2.ppf(0.9973, 3)
+ONE_TURN = dict(imm_model_names=("cv_steady", "coordinated_turn", "cv_manoeuvre"),
+                imm_accel_noise_variances=(1e-5, 1e-4, 1e-2), imm_mean_sojourn=(100.0, 40.0, 40.0),
+                imm_turn_rate_noises=(0.0, 5e-6, 0.0), imm_turn_rate_prior_means=(0.0, 0.0, 0.0),
+                imm_turn_rate_prior_std=0.02)
 VARIANTS = {
     "imm": {},
-    "imm_loose_turn": dict(imm_turn_rate_prior_std=0.03, imm_turn_rate_noises=(0.0, 1e-5, 0.0)),
-    "imm_tight_turn": dict(imm_turn_rate_prior_std=0.015, imm_turn_rate_noises=(0.0, 2e-6, 0.0)),
+    "imm_one_turn": ONE_TURN,
+    "imm_loose_turn": {**ONE_TURN, "imm_turn_rate_prior_std": 0.03, "imm_turn_rate_noises": (0.0, 1e-5, 0.0)},
+    "imm_tight_turn": {**ONE_TURN, "imm_turn_rate_prior_std": 0.015, "imm_turn_rate_noises": (0.0, 2e-6, 0.0)},
     "imm_cv_pair": dict(imm_model_names=("cv_steady", "cv_manoeuvre"), imm_accel_noise_variances=(1e-5, 1e-2),
-                        imm_mean_sojourn=(100.0, 40.0), imm_turn_rate_noises=(0.0, 0.0)),
+                        imm_mean_sojourn=(100.0, 40.0), imm_turn_rate_noises=(0.0, 0.0),
+                        imm_turn_rate_prior_means=(0.0, 0.0)),
 }
 
 

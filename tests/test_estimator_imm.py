@@ -57,7 +57,7 @@ def test_turn_switches_to_the_turn_model_and_back(degrees, rate):
     foas, depths, truth, start, end = _turn_case(degrees, rate=rate)
     _, rows = _run(EstimatorConfig(motion_model="imm", sound_speed_std=1.0), foas, depths)
     names = EstimatorConfig().imm_model_names
-    turn = names.index("coordinated_turn")
+    turns = [names.index("turn_left"), names.index("turn_right")]
     manoeuvre = {k: row[3] for k, row in enumerate(rows) if row[0] is not None and not row[2]}
     assert all(abs(sum(rows[k][1][1]) - 1.0) < 1e-9 and rows[k][1][0] == names for k in manoeuvre)
     straight = [manoeuvre[k] for k in manoeuvre if k < start - 2]
@@ -65,10 +65,10 @@ def test_turn_switches_to_the_turn_model_and_back(degrees, rate):
     onset = [k for k in manoeuvre if start <= k <= start + SWITCH_PINGS and manoeuvre[k] > 0.5]
     assert onset, (f"no switch to the turn/manoeuvre models within {SWITCH_PINGS} pings of the turn at ping "
                    f"{start:.0f}: {[round(manoeuvre.get(k, -1), 2) for k in range(int(start), int(start) + SWITCH_PINGS + 1)]}")
-    # Through the second half of the turn the coordinated-turn model dominates and its turn rate
+    # Through the second half of the turn the coordinated-turn models dominate and the turn rate
     # is the truth's (sign and size).
     mid = [k for k in manoeuvre if (start + end) / 2 <= k <= end - 1]
-    assert mid and np.median([rows[k][1][1][turn] for k in mid]) > 0.7
+    assert mid and np.median([sum(rows[k][1][1][j] for j in turns) for k in mid]) > 0.7
     assert np.median([rows[k][4] for k in mid]) == pytest.approx(rate, rel=0.3)
     back = [k for k in manoeuvre if end <= k <= end + BACK_PINGS and manoeuvre[k] < 0.5]
     assert back, f"no switch back to the steady model within {BACK_PINGS} pings of the turn's end at ping {end:.0f}"
@@ -108,7 +108,7 @@ def test_imm_with_one_model_is_the_plain_filter_exactly():
         single = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
                                             motion_model="imm", imm_accel_noise_variances=(2e-5,),
                                             imm_mean_sojourn=(100.0,), imm_model_names=("cv",),
-                                            imm_turn_rate_noises=(0.0,)))
+                                            imm_turn_rate_noises=(0.0,), imm_turn_rate_prior_means=(0.0,)))
         a, b = feed(plain, foas, depths), feed(single, foas, depths)
         assert sum(e is not None for e in a) > 50
         for ea, eb in zip(a, b):
@@ -139,7 +139,7 @@ def test_probabilities_valid_and_nan_free_under_gated_foas():
             continue
         seen += 1
         assert np.all(np.isfinite(e.x)) and np.all(np.isfinite(e.P)) and math.isfinite(turn_rate)
-        assert names == ("cv_steady", "coordinated_turn", "cv_manoeuvre") and len(probs) == 3
+        assert names == ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre") and len(probs) == 4
         assert all(0.0 <= p <= 1.0 for p in probs) and abs(sum(probs) - 1.0) < 1e-9
     assert seen > 60
     for h in tracker.state.hypotheses:
@@ -157,7 +157,7 @@ def test_gated_foa_predicts_the_models_and_keeps_the_predicted_probabilities():
                            lambda x, P: UpdateOutcome(x, P, 99.0, -12.0, GATED), 20, 1e-12)
     means, covs, _ = imm._models_of(h, mot)
     c, xs, Ps = imm.mix_predict(means, covs, mot.initial, mot.sojourn, 2.0, mot.accel_variances,
-                                mot.turn_rate_noises, mot.turn_rate_prior_std ** 2, 1e-12)
+                                mot.turn_rate_noises, mot.turn_rate_prior_std ** 2, 1e-12, mot.turn_rate_prior_means)
     assert np.allclose(first.model_probabilities, c) and np.allclose(first.model_means, xs)
     assert np.allclose(first.model_covariances, Ps)
     assert first.nis == () and first.log_weight == pytest.approx(-15.0)    # log sum_j c_j L_j, L_j = e^-12
@@ -179,8 +179,8 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
     good = [m for m in result.estimates if m.status != m.STATUS_LOST]
     assert len(good) > 50
     for msg in good:
-        assert list(msg.model_names) == ["cv_steady", "coordinated_turn", "cv_manoeuvre"]
-        assert len(msg.model_probabilities) == 3 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
+        assert list(msg.model_names) == ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre"]
+        assert len(msg.model_probabilities) == 4 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
         assert math.isfinite(msg.turn_rate) and abs(msg.turn_rate) < 0.2
     assert any(abs(m.model_probabilities[0] - good[0].model_probabilities[0]) > 1e-3 for m in good)
     plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum), "motion_model": "cv"}, context=ros_context)
@@ -201,7 +201,7 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
         node.publish_diagnostics()
         values = {kv.key: kv.value for kv in sent[0].status[0].values}
         probs = [float(values[f"model_probability.{name}"])
-                 for name in ("cv_steady", "coordinated_turn", "cv_manoeuvre")]
+                 for name in ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre")]
         assert abs(sum(probs) - 1.0) < 1e-3
         assert math.isfinite(float(values["turn_rate_rad_s"]))
     finally:

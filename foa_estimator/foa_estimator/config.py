@@ -73,29 +73,33 @@ class EstimatorConfig:
     # keeps accel_noise_variance.
     motion_model: str = "imm"
     # The models: a leg under speed/heading control (constant velocity, 1e-5 m^2/s^4: 3 mm/s^2),
-    # a coordinated turn that estimates its turn rate (1e-4 m^2/s^4 for speed changes in the
-    # turn), and a manoeuvre that is neither (constant velocity, 1e-2 m^2/s^4: 0.1 m/s^2, a
-    # speed change or a turn the turn model has not yet caught). Measured on 24 randomised
-    # turning AUVs (benchmarks/bench_turning_scenarios.py): 3-sigma coverage 0.68, median RMSE
-    # 7.1 m; the two constant-velocity models alone 0.33, 75.6 m.
-    imm_model_names: Tuple[str, ...] = ("cv_steady", "coordinated_turn", "cv_manoeuvre")
+    # a left and a right coordinated turn that estimate their turn rate (1e-4 m^2/s^4 for speed
+    # changes in the turn), and a manoeuvre that is neither (constant velocity, 1e-2 m^2/s^4:
+    # 0.1 m/s^2, a speed change or a turn the turn models have not yet caught). Measured:
+    # benchmarks/bench_turning_scenarios.py (24 randomised turning AUVs: 3-sigma coverage 0.69,
+    # median RMSE 6.2 m; one turn model 0.68 / 7.1 m; the two constant-velocity models alone
+    # 0.33 / 75.6 m) and benchmarks/bench_manoeuvre.py (closed loop, case4: RMSE 12.2 m against
+    # 29.7 m with one turn model and 58.9 m with the two CV models).
+    imm_model_names: Tuple[str, ...] = ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre")
     # sigma_u_a^2 of each model [m^2/s^4].
-    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-2)
+    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-4, 1e-2)
     # Mean time the AUV stays in each model [s] (a continuous-time Markov chain: over an
     # elapsed dt a model is kept with probability exp(-dt / sojourn), left to the others evenly;
     # per second of elapsed time, so the ping interval and gaps need no assumption). Survey
     # legs last minutes, a 90 deg turn at 0.02-0.05 rad/s 30-80 s.
-    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0)
+    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0, 40.0)
     # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
     # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
     # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004
     # rad/s over a 3 s ping interval. w is weakly observable from FOA alone: a looser w (1e-5
-    # with a 0.03 rad/s prior) catches turns as well (coverage 0.67 in the benchmark above) but
-    # explains a straight AUV seen from a circling USV as a turn (tests/test_estimator_foreign.py,
-    # circle #41); a tighter one (2e-6, 0.015 rad/s: 0.72) loses a straight weave (#40).
-    imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 0.0)
-    # [rad/s] std of the turn rate when the AUV enters a turn (what a constant-velocity model
-    # hands the turn model at mixing: w = 0 +- this; survey AUVs turn at 0.01-0.05 rad/s).
+    # with a 0.03 rad/s prior std) explains a straight AUV seen from a circling USV as a turn
+    # (tests/test_estimator_foreign.py, circle #41); a tighter one (2e-6, 0.015 rad/s) loses a
+    # straight weave (#40).
+    imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 5e-6, 0.0)
+    # [rad/s] the turn rate each turn model starts a turn from (what a constant-velocity model
+    # hands it at mixing: this +- imm_turn_rate_prior_std; ignored for constant-velocity models).
+    # Survey AUVs turn at 0.01-0.05 rad/s either way.
+    imm_turn_rate_prior_means: Tuple[float, ...] = (0.0, 0.03, -0.03, 0.0)
     imm_turn_rate_prior_std: float = 0.02
 
     def validate(self) -> None:
@@ -105,10 +109,14 @@ class EstimatorConfig:
             raise ValueError(f"motion_model must be one of {MOTION_MODELS}, got {self.motion_model!r}")
         if self.motion_model == "imm":
             m = len(self.imm_accel_noise_variances)
-            if m < 1 or not (len(self.imm_mean_sojourn) == len(self.imm_model_names) == len(self.imm_turn_rate_noises) == m):
-                raise ValueError("imm_accel_noise_variances, imm_mean_sojourn, imm_model_names and imm_turn_rate_noises "
-                                 f"need one entry per model (got {m}, {len(self.imm_mean_sojourn)}, "
-                                 f"{len(self.imm_model_names)}, {len(self.imm_turn_rate_noises)})")
+            lengths = [len(getattr(self, k)) for k in ("imm_mean_sojourn", "imm_model_names", "imm_turn_rate_noises",
+                                                         "imm_turn_rate_prior_means")]
+            if m < 1 or any(n != m for n in lengths):
+                raise ValueError("imm_accel_noise_variances, imm_mean_sojourn, imm_model_names, imm_turn_rate_noises "
+                                 f"and imm_turn_rate_prior_means need one entry per model (got {m}, "
+                                 f"{', '.join(map(str, lengths))})")
+            if not all(math.isfinite(w) and abs(w) <= 1.0 for w in self.imm_turn_rate_prior_means):
+                raise ValueError("imm_turn_rate_prior_means must be finite, within +-1 rad/s")
             if not all(math.isfinite(q) and q >= 0 for q in self.imm_turn_rate_noises):
                 raise ValueError("imm_turn_rate_noises must be finite and >= 0")
             if not (math.isfinite(self.imm_turn_rate_prior_std) and self.imm_turn_rate_prior_std > 0):

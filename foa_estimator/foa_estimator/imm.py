@@ -18,10 +18,11 @@ mode carrying model means x_i, covariances P_i and probabilities mu_i:
    likelihood of the FOA under the mixture (with one model: exactly the plain filter's);
 5. output: the moment-matched mean and covariance of the models.
 
-Models: constant velocity (a steady leg, a manoeuvre with more acceleration noise) and a
-nearly-coordinated turn that estimates the turn rate w (compiled.ct_predict). Every model keeps
-the 7-state [x y z vx vy vz w], so mixing is plain moment matching; a constant-velocity model's
-w is 0 +- turn_rate_prior_std (what it hands the turn model when a turn starts). The updaters
+Models: constant velocity (a steady leg, a manoeuvre with more acceleration noise) and
+nearly-coordinated turns that estimate the turn rate w (compiled.ct_predict). Every model keeps
+the 7-state [x y z vx vy vz w], so mixing is plain moment matching; what a constant-velocity
+model hands turn model j when a turn starts is w = turn_rate_prior_means[j] +- turn_rate_prior_std
+(a left and a right turn model: the rate's sign need not be learnt from zero). The updaters
 see the six states only (the FOA and depth do not depend on w); the update is carried to w
 exactly through the prior's cross-covariance (compiled.lift_update). The mode's published
 (x, P) is the six states' moment match; its turn rate sum_j mu_j w_j (0 for CV models).
@@ -48,6 +49,7 @@ class ImmMotion:
     sojourn: np.ndarray           # (M,) mean time in each model [s]
     initial: np.ndarray           # (M,) start probabilities: the chain's stationary ones (∝ sojourn)
     turn_rate_prior_std: float = 0.03  # [rad/s] a constant-velocity model's w at mixing: 0 +- this
+    turn_rate_prior_means: np.ndarray = None  # (M,) [rad/s] the w a turn model starts a turn from
 
     @property
     def size(self) -> int:
@@ -76,11 +78,11 @@ def motion(config) -> ImmMotion:
 def _motion(config) -> ImmMotion:
     if config.motion_model != "imm":
         return ImmMotion(("cv",), np.array([config.accel_noise_variance]), np.zeros(1), np.array([math.inf]),
-                         np.ones(1))
+                         np.ones(1), 0.03, np.zeros(1))
     sojourn = np.array(config.imm_mean_sojourn, dtype=float)
     return ImmMotion(tuple(config.imm_model_names), np.array(config.imm_accel_noise_variances, dtype=float),
                      np.array(config.imm_turn_rate_noises, dtype=float), sojourn, sojourn / sojourn.sum(),
-                     float(config.imm_turn_rate_prior_std))
+                     float(config.imm_turn_rate_prior_std), np.array(config.imm_turn_rate_prior_means, dtype=float))
 
 
 @njit(cache=True)
@@ -96,7 +98,7 @@ def transition(dt, sojourn):
 
 
 @njit(cache=True)
-def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor):
+def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means):
     """Steps 1-3a on the models' 7-states [x y z vx vy vz w]: (c (M,), each model's mixed and
     predicted mean (M, 7) and covariance (M, 7, 7)). A turn model predicts with its own w
     (compiled.ct_predict); a constant-velocity model's six states are a CV prediction and its
@@ -118,7 +120,13 @@ def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises,
         else:
             for i in range(m):
                 w[i] = 1.0 if i == j else 0.0
-        x0, P0 = combine(means, covs, w)
+        src = means
+        if turn_rate_noises[j] > 0.0 and prior_means[j] != 0.0:
+            src = means.copy()
+            for i in range(m):
+                if turn_rate_noises[i] == 0.0:
+                    src[i, 6] = prior_means[j]
+        x0, P0 = combine(src, covs, w)
         if turn_rate_noises[j] > 0.0:
             x, P = compiled.ct_predict(x0, P0, dt, accel_variances[j], turn_rate_noises[j])
             Ps[j] = compiled.make_pd(P, floor)
@@ -219,7 +227,7 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
     means, covs, mu = _models_of(h, mot)
     prior_var = mot.turn_rate_prior_std ** 2
     c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, prior_var,
-                            floor)
+                            floor, mot.turn_rate_prior_means)
     m = mot.size
     lead = int(np.argmax(c))
     outcomes, used, undefined, accepted = [], 0, False, False
