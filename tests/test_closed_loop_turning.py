@@ -1,0 +1,32 @@
+"""The closed loop with the tightest-turning AUV (case4: 40 s turns at +-0.05 rad/s, 20 s
+legs), fast path, shortened to 150 s, seed 0: the IMM's turn models keep the position RMSE
+below 20 m (with the two constant-velocity models alone, the previous default, 37 m on the
+same run; the study before the turn models: 80 m over 300 s). Not diverging by model.md's
+test is not yet true (the NEES leaves its 99.9 % bound for 5 estimates in the tight turns):
+kept as a strict xfail so that the day it holds is noticed."""
+
+import pytest
+
+from foa_analysis import metrics, tables
+from foa_bringup import runconfig
+from foa_bringup.graph import run_direct
+
+
+@pytest.fixture(scope="module")
+def case4_run():
+    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.seed=0", "run.duration=150"])
+    outcome = run_direct(cfg)
+    assert not outcome.interrupted, f"run interrupted after {outcome.steps_done} steps"
+    return metrics.run_metrics(tables.from_messages(outcome.messages), cfg["run"]["divergence_error"])
+
+
+def test_case4_position_rmse_below_20_m(case4_run):
+    assert case4_run.estimates >= 40, f"{case4_run.estimates} estimates in 150 s"
+    assert case4_run.rmse_position < 20.0, f"case4 position RMSE {case4_run.rmse_position:.1f} m"
+    assert case4_run.final_position_error < 20.0, f"final error {case4_run.final_position_error:.1f} m"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13 open: in case4's 0.05 rad/s turns the NEES leaves its 99.9 % bound "
+                   "for 5 consecutive estimates (mean NEES6 ~19 over the run, band ~[5, 7])")
+def test_case4_does_not_diverge(case4_run):
+    assert not case4_run.diverged, case4_run.divergence_reason
