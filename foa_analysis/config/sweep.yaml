@@ -4,7 +4,7 @@
 # and extendable.
 duration: 300.0             # sim time per run [s] (the run config's 600 s halved to fit the study in ~an hour)
 trajectories:               # section 5.1: cases x trajectories
-  runs: 8                   # Monte Carlo runs per cell E
+  runs: 16                  # Monte Carlo runs per cell E (seeds 0..15, paired across trajectories)
   cases: [case1, case2, case3, case4, case5]
   modes: [optimized, straight, linear_follow, sin_follow_1, sin_follow_2, sin_follow_3]
 factors:                    # section 5.2: one factor at a time, optimized trajectory, all cases

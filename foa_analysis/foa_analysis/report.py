@@ -53,6 +53,16 @@ def _trend(values, rmse):
     return float(rho), float(p)
 
 
+def _paired_p(optimized, baseline) -> float:
+    """One-sided Wilcoxon signed-rank p-value of 'optimized lower than baseline' on paired runs
+    (NaN with fewer than 2 pairs or no non-zero difference)."""
+    d = np.asarray(optimized, dtype=float) - np.asarray(baseline, dtype=float)
+    d = d[np.isfinite(d)]
+    if d.size < 2 or not np.any(d != 0.0):
+        return float("nan")
+    return float(stats.wilcoxon(d, alternative="less").pvalue)
+
+
 def build(sweep_dir, out_path, figures_dir=None) -> str:
     sweep_dir = pathlib.Path(sweep_dir)
     out_path = pathlib.Path(out_path)
@@ -135,35 +145,37 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
             for r in rows:
                 per_seed.setdefault((case, mode), {})[int(r["seed"])] = float(r["rmse_position"])
         if "optimized" in modes:
-            lines += ["", "Paired by seed (the same AUV truth in each run of a seed), in how many runs the optimized "
-                      "trajectory's position RMSE was below each baseline's:", "",
-                      "| case | " + " | ".join(MODE_LABELS[m] for m in modes if m != "optimized") + " |",
+            lines += ["", "Paired by seed (the same AUV truth in each run of a seed): in how many runs the optimized "
+                      "trajectory's position RMSE was below each baseline's, and the one-sided Wilcoxon "
+                      "signed-rank p-value of 'optimized lower' (scipy.stats.wilcoxon on the paired differences):",
+                      "", "| case | " + " | ".join(MODE_LABELS[m] for m in modes if m != "optimized") + " |",
                       "|---|" + "---|" * (len(modes) - 1)]
+            verdicts = []
             for case in cases:
                 opt = per_seed.get((case, "optimized"), {})
-                cells_ = []
+                cells_, significant, baselines = [], 0, 0
                 for mode in modes:
                     if mode == "optimized":
                         continue
                     other = per_seed.get((case, mode), {})
                     common = sorted(set(opt) & set(other))
                     wins = sum(opt[k] < other[k] for k in common)
-                    cells_.append(f"{wins}/{len(common)}")
+                    p = _paired_p([opt[k] for k in common], [other[k] for k in common])
+                    baselines += 1
+                    significant += int(p < 0.05)
+                    cells_.append(f"{wins}/{len(common)} (p = {_fmt(p, 3)})")
                 lines.append(f"| {case} | " + " | ".join(cells_) + " |")
-        lines += ["", "Why, as far as we can tell: the optimized, LinearFollow and SinFollow trajectories all end "
-                  "up trailing the AUV by about 200-350 m (the speed bound of eq. 22, v <= 1.15 |v_u|, leaves "
-                  "0.3 m/s to close a gap that opens during the first ~30 s, before the first estimate, while the "
-                  "USV flies its safe pattern), and at that range each of them turns enough for the FOA window to "
-                  "observe the AUV: the USV's own heading noise (eq. 3 with sigma_s_a^2 = 0.02 m^2/s^4) keeps "
-                  "every follower turning at ~0.1 rad/s, so the followers are not the poorly observable straight "
-                  "lines the paper's LinearFollow may have been. What separates them is then small next to the "
-                  "run-to-run spread (see the paired counts), and only the straight track (the weakest geometry) "
-                  "is clearly worse. The planner's F2 term (d1 + d2, weight 0.1) dominates its total at that "
-                  "range while F1 stays small (a run's figures/planner_costs.png), so the swarm trades "
-                  "observability for catching up. In the tight turns of case 4 the estimate lags the AUV, every "
-                  "trajectory has errors of tens of metres and the NEES test flags every run, so the ordering "
-                  "there says little; the divergence fractions count runs whose 6-dof NEES stayed above its "
-                  "99.9 % bound for 5 estimates in a row, or whose final error exceeded 50 m.",
+                best = best_pos[case] == "optimized"
+                verdicts.append(f"{case}: optimized {'has' if best else 'does not have'} the lowest pooled position "
+                                f"RMSE (lowest: {MODE_LABELS[best_pos[case]]}); significantly (p < 0.05) below "
+                                f"{significant} of {baselines} baselines")
+            lines += ["", "Case by case: " + "; ".join(verdicts) + "."]
+        lines += ["", "The divergence fractions count runs whose 6-dof NEES stayed above its 99.9 % bound for 5 "
+                  "estimates in a row, or whose final error exceeded the run config's divergence_error. Where a "
+                  "trajectory is not best, the paired counts and p-values above say how sure the ordering is; "
+                  "docs/planner.md describes the planner's cost scaling and approach phase (our departures from "
+                  "the paper); the estimator's motion models are documented in "
+                  "foa_estimator/foa_estimator/config.py.",
                   "", f"![RMSE per case and trajectory]({rel}/fig8_rmse.png)", "",
                   f"![USV MAS and MATR]({rel}/fig7_mas_matr.png)", "",
                   f"![Mean AE over time]({rel}/fig6_ae_over_time.png)", ""]
