@@ -1,13 +1,15 @@
 """Bad input to `foa`, case by case (the cases of issue 12 and their neighbours): each ends with
 exit 2 and one line on stderr naming the input and the reason, no traceback, and no run or
-output folder left behind."""
+output folder left behind. Each command is its own process (tests/preloaded_cli.py: forked
+from an interpreter that has imported the stack, so that 41 commands do not pay 41 imports)."""
 
 import os
 import pathlib
-import subprocess
 
 import pytest
 import yaml
+
+from preloaded_cli import PreloadedCli
 
 READ_ONLY = "/proc/1/foa_out"          # cannot be created, even by root
 
@@ -101,14 +103,20 @@ def _command(template, base, out):
         words += ["--no-progress"]
     if sub == "run":
         words += ["--steps", "3"] if "--steps" not in words and "--duration" not in words else []
-    return ["foa", *words]
+    return words
+
+
+@pytest.fixture(scope="module")
+def foa():
+    with PreloadedCli() as cli:
+        yield cli
 
 
 @pytest.mark.parametrize("template, reason", CASES, ids=[c[0] for c in CASES])
-def test_bad_input_is_refused_in_one_line(inputs, tmp_path, template, reason):
+def test_bad_input_is_refused_in_one_line(foa, inputs, tmp_path, template, reason):
     out = tmp_path / "out"
     cmd = _command(template, inputs, out)
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = foa.run(cmd, timeout_s=120)
     err = proc.stderr.strip()
     assert proc.returncode == 2, f"{cmd}: rc {proc.returncode}\n{proc.stdout}\n{err}"
     assert "Traceback" not in err and len(err.splitlines()) == 1, err
