@@ -58,3 +58,16 @@ def bag_messages(path):
 
     store = typestore()
     return [(m.topic, m.log_time_ns, store.deserialize_cdr(m.raw, m.msgtype)) for m in read_messages(path)]
+
+
+def run_concurrently(commands, timeout=240, **kwargs):
+    """subprocess.run(command, capture_output=True, text=True) of every command, all started at
+    once (independent commands that mostly wait: runs in domains of their own, replays);
+    [CompletedProcess] in the order given. subprocess.TimeoutExpired as subprocess.run raises it."""
+    import subprocess
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(len(commands)) as pool:
+        futures = [pool.submit(subprocess.run, command, capture_output=True, text=True, timeout=timeout, **kwargs)
+                   for command in commands]
+        return [future.result() for future in futures]

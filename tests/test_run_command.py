@@ -1,8 +1,10 @@
 """`foa run` end to end: a short closed-loop run in one process and as separate OS processes
 record the same bag; the bag reopens with rosbags and with mcap-ros2-support, holds the config
-and seed, lost nothing; metrics and figures are written; bad input is refused with a reason;
-Ctrl-C leaves a complete, readable bag; without foa_analysis installed `foa run` still runs
-and records."""
+and seed, lost nothing; metrics and figures are written; Ctrl-C leaves a complete, readable
+bag; without foa_analysis installed `foa run` still runs and records. (Bad input, `foa run`'s
+among it: tests/test_bad_input.py.) Runs that do not depend on each other are started together:
+each joins a DDS domain of its own (tests/test_isolation.py holds that two runs started
+together record what each records alone)."""
 
 import os
 import re
@@ -14,7 +16,7 @@ import time
 import pytest
 import yaml
 
-from helpers import bag_messages, canonical_messages
+from helpers import bag_messages, canonical_messages, run_concurrently
 
 STEPS = 16
 
@@ -26,9 +28,10 @@ def _foa(*args, timeout=240):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("runs")
-    inproc = _foa("run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "inproc"), "--no-progress")
-    procs = _foa("run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "procs"), "--no-progress",
-                 "--processes", "--no-figures")
+    inproc, procs = run_concurrently([
+        ["foa", "run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "inproc"), "--no-progress"],
+        ["foa", "run", "--steps", str(STEPS), "--seed", "4", "--out", str(base / "procs"), "--no-progress",
+         "--processes", "--no-figures"]])
     assert inproc.returncode == 0, inproc.stdout + inproc.stderr
     assert procs.returncode == 0, procs.stdout + procs.stderr
     return base, inproc, procs
@@ -144,32 +147,43 @@ def test_run_without_foa_analysis_runs_and_records(tmp_path):
     assert "{run,replay,info,repair}" in usage.stdout, usage.stdout
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--mode", "zigzag"], "mode"),
-    (["-p", "auv_sim.start_depth=-5"], "start_depth"),
-    (["-p", "run.step_period=0"], "step_period"),
-    (["-p", "nonsense"], "SECTION.NAME=VALUE"),
-])
-def test_bad_input_is_refused_with_a_reason(tmp_path, args, message):
-    out = _foa("run", "--steps", "3", "--out", str(tmp_path / "r"), "--no-progress", *args, timeout=60)
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert message in out.stderr and "Traceback" not in out.stderr
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_ctrl_c_stops_cleanly_with_a_readable_bag(tmp_path, sig):
-    run = tmp_path / "r"
-    proc = subprocess.Popen(["foa", "run", "--steps", "5000", "--out", str(run), "--no-progress", "--no-figures"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 60
-    while not ((run / "bag" / "bag.mcap").exists() and (run / "bag" / "bag.mcap").stat().st_size > 1000):
-        assert proc.poll() is None, proc.communicate()[0]
-        assert time.monotonic() < deadline, "the run never started writing its bag"
-        time.sleep(0.2)
-    time.sleep(1.0)
-    proc.send_signal(sig)
-    out, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 130, out
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory):
+    """{signal: (run folder, exit code, output)}: one long run per signal, started together,
+    each sent its signal a second after its bag has begun."""
+    base = tmp_path_factory.mktemp("interrupted")
+    started = {}
+    for sig in SIGNALS:
+        run = base / sig.name
+        started[sig] = run, subprocess.Popen(["foa", "run", "--steps", "5000", "--out", str(run), "--no-progress",
+                                              "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                             text=True)
+    try:
+        deadline = time.monotonic() + 60
+        for run, proc in started.values():
+            while not ((run / "bag" / "bag.mcap").exists() and (run / "bag" / "bag.mcap").stat().st_size > 1000):
+                assert proc.poll() is None, proc.communicate()[0]
+                assert time.monotonic() < deadline, "the run never started writing its bag"
+                time.sleep(0.2)
+        time.sleep(1.0)
+        for sig, (_, proc) in started.items():
+            proc.send_signal(sig)
+        outputs = {sig: proc.communicate(timeout=60)[0] for sig, (_, proc) in started.items()}
+        return {sig: (run, proc.returncode, outputs[sig]) for sig, (run, proc) in started.items()}
+    finally:
+        for _, proc in started.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+
+
+@pytest.mark.parametrize("sig", SIGNALS)
+def test_ctrl_c_stops_cleanly_with_a_readable_bag(interrupted, sig):
+    run, returncode, out = interrupted[sig]
+    assert returncode == 130, out
     assert "interrupted" in out
     messages = bag_messages(run / "bag")      # a complete bag: index and summary present
     assert len(messages) > 20
