@@ -2,7 +2,9 @@
 and the bag's MCAP metadata record, written before tick 0), so its repaired bag replays with
 the run's estimator parameters; the node processes of a SIGKILLed `foa run --processes` die
 with it; a bag with one damaged chunk keeps every intact chunk after it (repair and replay);
-`foa repair` refuses a file that is not MCAP; `foa replay RUN/bag/bag.mcap` = `foa replay RUN/bag`."""
+`foa repair` refuses a file that is not MCAP; `foa replay RUN/bag/bag.mcap` = `foa replay RUN/bag`.
+The module's runs are started together (each in a DDS domain of its own), and so are the two
+replays compared."""
 
 import os
 import shutil
@@ -14,7 +16,7 @@ import time
 import pytest
 import yaml
 
-from helpers import bag_messages
+from helpers import bag_messages, run_concurrently
 
 CHUNK = 8 * 1024
 
@@ -52,40 +54,6 @@ def _chunks(path):
     return out
 
 
-@pytest.fixture(scope="module")
-def complete_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("kill") / "run"
-    out = _foa("run", "--steps", "60", "--seed", "5", "--out", str(run), "--no-progress", "--no-figures",
-               "--chunk-size", str(CHUNK))
-    assert out.returncode in (0, 3), out.stdout + out.stderr
-    return run
-
-
-def test_killed_run_keeps_config_seed_and_replays_with_the_run_parameters(tmp_path):
-    from foa_bringup.bags import bag_custom_data
-
-    run = tmp_path / "killed"
-    proc = _start_run(run, "--seed", "7")
-    _wait_for_bag(proc, run, 12 * CHUNK)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
-    assert not (run / "bag" / "metadata.yaml").exists()          # killed: never finalised
-    saved = yaml.safe_load((run / "config.yaml").read_text())
-    assert saved["config"]["run"]["seed"] == 7 and "estimator" in saved["node_parameters"]
-    custom = bag_custom_data(run / "bag")                          # from the MCAP metadata record
-    assert custom["seed"] == "7" and yaml.safe_load(custom["foa_run_config"])["run"]["seed"] == 7
-
-    repaired = tmp_path / "repaired"
-    out = _foa("repair", str(run / "bag"), "--out", str(repaired))
-    assert out.returncode == 0, out.stdout + out.stderr
-    meta = yaml.safe_load((repaired / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert meta["custom_data"]["seed"] == "7"
-    replayed = _foa("replay", str(repaired), "--out", str(tmp_path / "replay"), "--no-progress")
-    assert "estimator parameters from the bag's run config" in replayed.stdout, replayed.stdout + replayed.stderr
-    assert replayed.returncode == 0, replayed.stdout + replayed.stderr      # estimates made
-    assert "verdict:" in replayed.stdout
-
-
 def _children(pid):
     out = []
     for entry in os.listdir("/proc"):
@@ -108,24 +76,78 @@ def _alive(pid):
         return False
 
 
-def test_processes_die_with_their_killed_parent(tmp_path):
-    run = tmp_path / "procs"
-    proc = _start_run(run, "--processes")
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The module's three runs, started together (each in a DDS domain of its own):
+    "complete": a complete run of 60 steps, seed 5; and two long runs SIGKILLed once their bags
+    have grown: "in_process" (seed 7, at 12 chunks) and "processes" (--processes, at 2 chunks).
+    {name: run folder}, and for "processes" also its node processes before the kill
+    ("children") and those alive 20 s after it ("orphans")."""
+    base = tmp_path_factory.mktemp("kill")
+    complete = subprocess.Popen(["foa", "run", "--steps", "60", "--seed", "5", "--out", str(base / "run"),
+                                 "--no-progress", "--no-figures", "--chunk-size", str(CHUNK)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    runs = {"in_process": (base / "in_process", 12, ("--seed", "7")),
+            "processes": (base / "processes", 2, ("--processes",))}
+    procs = {name: _start_run(run, *extra) for name, (run, _, extra) in runs.items()}
     children = []
     try:
-        _wait_for_bag(proc, run, 2 * CHUNK)
-        children = _children(proc.pid)
-        assert len(children) == 5, children
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
+        out = {}
+        for name, (run, chunks, _) in runs.items():
+            _wait_for_bag(procs[name], run, chunks * CHUNK)
+            if name == "processes":
+                children = _children(procs[name].pid)
+            procs[name].send_signal(signal.SIGKILL)
+            procs[name].wait(timeout=30)
+            out[name] = run
         deadline = time.monotonic() + 20
         while any(_alive(c) for c in children) and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert not [c for c in children if _alive(c)], "orphan node processes survived their parent"
+        out["children"] = children
+        out["orphans"] = [c for c in children if _alive(c)]
+        output = complete.communicate(timeout=240)[0]
+        assert complete.returncode in (0, 3), output
+        out["complete"] = base / "run"
+        return out
     finally:
+        for proc in [complete, *procs.values()]:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
         for c in children:
             if _alive(c):
                 os.kill(c, signal.SIGKILL)
+
+
+@pytest.fixture(scope="module")
+def complete_run(runs):
+    return runs["complete"]
+
+
+def test_killed_run_keeps_config_seed_and_replays_with_the_run_parameters(runs, tmp_path):
+    from foa_bringup.bags import bag_custom_data
+
+    run = runs["in_process"]
+    assert not (run / "bag" / "metadata.yaml").exists()          # killed: never finalised
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["config"]["run"]["seed"] == 7 and "estimator" in saved["node_parameters"]
+    custom = bag_custom_data(run / "bag")                          # from the MCAP metadata record
+    assert custom["seed"] == "7" and yaml.safe_load(custom["foa_run_config"])["run"]["seed"] == 7
+
+    repaired = tmp_path / "repaired"
+    out = _foa("repair", str(run / "bag"), "--out", str(repaired))
+    assert out.returncode == 0, out.stdout + out.stderr
+    meta = yaml.safe_load((repaired / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"]["seed"] == "7"
+    replayed = _foa("replay", str(repaired), "--out", str(tmp_path / "replay"), "--no-progress")
+    assert "estimator parameters from the bag's run config" in replayed.stdout, replayed.stdout + replayed.stderr
+    assert replayed.returncode == 0, replayed.stdout + replayed.stderr      # estimates made
+    assert "verdict:" in replayed.stdout
+
+
+def test_processes_die_with_their_killed_parent(runs):
+    assert len(runs["children"]) == 5, runs["children"]
+    assert not runs["orphans"], "orphan node processes survived their parent"
 
 
 @pytest.mark.parametrize("where", ["payload", "length"])
@@ -177,8 +199,9 @@ def test_repair_refuses_what_is_not_mcap(tmp_path):
 
 
 def test_replay_of_the_mcap_file_equals_replay_of_the_folder(complete_run, tmp_path):
-    a = _foa("replay", str(complete_run / "bag"), "--out", str(tmp_path / "a"), "--no-progress")
-    b = _foa("replay", str(complete_run / "bag" / "bag.mcap"), "--out", str(tmp_path / "b"), "--no-progress")
+    a, b = run_concurrently([
+        ["foa", "replay", str(complete_run / "bag"), "--out", str(tmp_path / "a"), "--no-progress"],
+        ["foa", "replay", str(complete_run / "bag" / "bag.mcap"), "--out", str(tmp_path / "b"), "--no-progress"]])
     assert a.returncode == b.returncode and a.returncode in (0, 3), a.stdout + a.stderr + b.stdout + b.stderr
     assert "estimator parameters from the bag's run config" in b.stdout
     assert (tmp_path / "a" / "estimates.csv").read_text() == (tmp_path / "b" / "estimates.csv").read_text()
