@@ -43,21 +43,29 @@ def bag(tmp_path_factory):
     return path, counts, truth
 
 
+@pytest.fixture(scope="module")
+def replayed(bag, tmp_path_factory):
+    """The bag replayed once with PARAMS: (ReplayResult, output folder); the tests below that
+    look at one replay's output share it."""
+    out = tmp_path_factory.mktemp("replayed") / "out"
+    return replay(bag[0], out, PARAMS, progress=False), out
+
+
 def _estimates_from_bag(path):
     with AnyReader([pathlib.Path(path)], default_typestore=typestore()) as reader:
         conns = [c for c in reader.connections if c.topic == "/auv/estimate"]
         return [(t, bytes(raw)) for _, t, raw in reader.messages(connections=conns)]
 
 
-def test_third_party_bag_replays_and_output_reopens(bag, tmp_path):
+def test_third_party_bag_replays_and_output_reopens(bag, replayed):
     path, counts, truth = bag
-    result = replay(path, tmp_path / "out", PARAMS, progress=False)
+    result, folder = replayed
     assert result.ignored_topics == ("/extra/chatter",)
     assert result.messages_played["/usv/acoustic/foa"] == counts["/usv/acoustic/foa"]
     assert result.estimates > 10
-    out = tmp_path / "out" / "estimates"
+    out = folder / "estimates"
     assert (out / "metadata.yaml").exists()
-    rows = (tmp_path / "out" / "estimates.csv").read_text().splitlines()
+    rows = (folder / "estimates.csv").read_text().splitlines()
     assert len(rows) == result.estimates + 1
     # rosbags reads it ...
     assert len(_estimates_from_bag(out)) == result.estimates
@@ -76,20 +84,20 @@ def test_third_party_bag_replays_and_output_reopens(bag, tmp_path):
     assert err < 15.0
 
 
-def test_replay_is_deterministic(bag, tmp_path):
+def test_replay_is_deterministic(bag, replayed, tmp_path):
     path, _, _ = bag
-    replay(path, tmp_path / "a", PARAMS, progress=False)
+    a = replayed[1]
     replay(path, tmp_path / "b", PARAMS, progress=False)
-    assert _estimates_from_bag(tmp_path / "a" / "estimates") == _estimates_from_bag(tmp_path / "b" / "estimates")
-    assert (tmp_path / "a" / "estimates.csv").read_text() == (tmp_path / "b" / "estimates.csv").read_text()
+    assert _estimates_from_bag(a / "estimates") == _estimates_from_bag(tmp_path / "b" / "estimates")
+    assert (a / "estimates.csv").read_text() == (tmp_path / "b" / "estimates.csv").read_text()
 
 
-def test_replay_equals_publishing_live(bag, tmp_path, ros_context):
+def test_replay_equals_publishing_live(bag, replayed, ros_context):
     import rclpy
 
     path, _, _ = bag
-    replay(path, tmp_path / "r", PARAMS, progress=False)
-    replayed = [deserialize_message(raw, AuvStateEstimate) for _, raw in _estimates_from_bag(tmp_path / "r" / "estimates")]
+    replayed = [deserialize_message(raw, AuvStateEstimate)
+                for _, raw in _estimates_from_bag(replayed[1] / "estimates")]
 
     node = EstimatorNode(context=ros_context, parameter_overrides=[Parameter("accel_noise_variance", value=1e-6),
                                                                    Parameter("datum", value=[36.80, -121.90, 0.0])])
@@ -172,12 +180,13 @@ def test_cli_replay_prints_summary(bag, tmp_path):
 
 def test_truncated_bag_replays_what_can_be_read(tmp_path):
     # rosbags writes MCAP chunks of about 1 MiB: this bag needs several for a cut to leave
-    # complete ones.
+    # complete ones (3 kB of an ignored topic per ping: a chunk holds some 280 pings).
     damaged = tmp_path / "damaged"
-    counts, _ = write_bag(damaged, Scenario(steps=2700, t0=1.0, seed=2, usv_pattern="orbit", depth_std=0.01),
-                          extra_topic=False)
+    counts, _ = write_bag(damaged, Scenario(steps=600, t0=1.0, seed=2, usv_pattern="orbit", depth_std=0.01),
+                          extra_topic=False, bulk_bytes=3000)
     mcap_file = next(damaged.glob("*.mcap"))
     data = mcap_file.read_bytes()
+    assert len(data) > 2 * 2 ** 20
     mcap_file.write_bytes(data[: int(len(data) * 0.75)])    # a recorder killed mid-run
     result = replay(damaged, tmp_path / "out", ["-p", "accel_noise_variance:=1e-8", *DATUM], progress=False)
     assert "damaged" in result.read_error

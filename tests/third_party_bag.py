@@ -13,8 +13,11 @@ from scenario import Scenario
 DATUM = (36.80, -121.90, 0.0)
 
 
-def write_bag(path, scenario: Scenario, storage=StoragePlugin.MCAP, extra_topic=True):
-    """Returns {topic: count}. Log times equal header stamps (as a recorder on the USV would)."""
+def write_bag(path, scenario: Scenario, storage=StoragePlugin.MCAP, extra_topic=True, bulk_bytes=0):
+    """Returns {topic: count}. Log times equal header stamps (as a recorder on the USV would).
+    bulk_bytes > 0: beside every GPS fix, a message of that many bytes on /extra/bulk (a topic
+    the estimator ignores, as big as a camera's), so that rosbags' 1 MiB MCAP chunks hold a few
+    hundred pings instead of thousands."""
     foas, depths, truth = scenario.run()
     store = typestore()
     T = store.types
@@ -56,6 +59,8 @@ def write_bag(path, scenario: Scenario, storage=StoragePlugin.MCAP, extra_topic=
         records.append(("/usv/gps/vel", "geometry_msgs/msg/TwistWithCovarianceStamped", ns,
                         T["geometry_msgs/msg/TwistWithCovarianceStamped"](
                             header=h2, twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov))))
+        if bulk_bytes:
+            records.append(("/extra/bulk", "std_msgs/msg/String", ns, T["std_msgs/msg/String"](data="x" * bulk_bytes)))
     if extra_topic:
         records.append(("/extra/chatter", "std_msgs/msg/String", 1, T["std_msgs/msg/String"](data="hello")))
     records.sort(key=lambda r: (r[2], r[0]))
