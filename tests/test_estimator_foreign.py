@@ -16,9 +16,16 @@ And after every fault (late start, clock jump, one-hour gap, a 3000-FOA burst, a
 2038, stamps swapped in pairs): an estimate whose covariance covers the truth within 30 pings
 of the fault's end, TRACKING with a covering covariance within 90 pings, and no TRACKING
 estimate afterwards that the covariance does not cover (99.99 % region).
+
+The replays are pure computation (no DDS between the nodes, each on its own DirectBus): two
+worker processes make them all at the start of the module (`replayed`), each test checks its
+own.
 """
 
 import math
+import multiprocessing
+import pathlib
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -60,11 +67,69 @@ def _nees(row):
     return float(row[2] @ np.linalg.solve(row[3], row[2]))
 
 
-def _replay(tmp_path, data, ros_context, storage="mcap"):
-    bag = tmp_path / "bag"
+FAULTS = {
+    "late_start": lambda d: fb.late_start(d, 0.5),
+    "time_jump": lambda d: fb.time_jump(d, 200, -100.0),
+    "gap": lambda d: fb.gap(d, 200, 3600.0),
+    "burst": lambda d: fb.burst(d, 200),
+    "future_stamp": lambda d: fb.future_stamp(d, 200),
+    "swap_pairs": lambda d: fb.swap_pairs(d, 200, 240),
+}
+FAULT_GEOMETRIES = (("circle", 41), ("weave", 42))
+SQLITE3 = ("sqlite3",)
+
+
+def _case_data(case):
+    """(foreign data, storage) of a case: ("geometry", name), SQLITE3 or ("fault", fault, geometry, seed)."""
+    if case[0] == "geometry":
+        geometry, seed, extra = GEOMETRIES[case[1]]
+        return fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, **extra)), "mcap"
+    if case == SQLITE3:
+        return fb.generate(fb.ForeignScenario(geometry="weave", seed=40, ping_period=1.5,
+                                              carrier_frequency=10500.0)), "sqlite3"
+    _, fault, geometry, seed = case
+    return FAULTS[fault](fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, n_pings=400))), "mcap"
+
+
+def _replay(folder, case, context):
+    """The case's bag, written to folder and replayed with the defaults and the datum:
+    (data, scored rows, the estimator's counters)."""
+    data, storage = _case_data(case)
+    bag = folder / "bag"
     fb.write_bag(bag, data, storage=storage)
-    result = replay_direct(bag, {"datum": list(data.scenario.datum)}, context=ros_context)
-    return result, _scored(result.estimates, data)
+    result = replay_direct(bag, {"datum": list(data.scenario.datum)}, context=context)
+    return data, _scored(result.estimates, data), result.counters
+
+
+_worker_context = None
+
+
+def _start_worker(domain_id):
+    global _worker_context
+    import rclpy
+    from rclpy.context import Context
+
+    _worker_context = Context()
+    rclpy.init(context=_worker_context, domain_id=domain_id)
+
+
+def _replay_in_worker(folder, case):
+    return _replay(pathlib.Path(folder), case, _worker_context)
+
+
+@pytest.fixture(scope="module")
+def replayed(tmp_path_factory):
+    """{case: future of _replay's result}: every case of the module submitted at once to two
+    worker processes (fresh interpreters; each replay has a node of its own on a DirectBus, in
+    the test domain like the ros_context fixture's); .result() re-raises a worker's error."""
+    from conftest import TEST_DOMAIN_ID
+
+    cases = ([("geometry", name) for name in GEOMETRIES] + [SQLITE3]
+             + [("fault", fault, geometry, seed) for geometry, seed in FAULT_GEOMETRIES for fault in FAULTS])
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker,
+                             initargs=(TEST_DOMAIN_ID,)) as pool:
+        yield {case: pool.submit(_replay_in_worker, str(tmp_path_factory.mktemp("foreign")), case)
+               for case in cases}
 
 
 def _check_geometry(rows, data):
@@ -85,27 +150,14 @@ def _check_geometry(rows, data):
 
 
 @pytest.mark.parametrize("name", sorted(GEOMETRIES))
-def test_foreign_geometry_tracked_with_defaults(name, tmp_path, ros_context):
-    geometry, seed, extra = GEOMETRIES[name]
-    data = fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, **extra))
-    _, rows = _replay(tmp_path, data, ros_context)
+def test_foreign_geometry_tracked_with_defaults(name, replayed):
+    data, rows, _ = replayed[("geometry", name)].result()
     _check_geometry(rows, data)
 
 
-def test_foreign_sqlite3_bag(tmp_path, ros_context):
-    data = fb.generate(fb.ForeignScenario(geometry="weave", seed=40, ping_period=1.5, carrier_frequency=10500.0))
-    _, rows = _replay(tmp_path, data, ros_context, storage="sqlite3")
+def test_foreign_sqlite3_bag(replayed):
+    data, rows, _ = replayed[SQLITE3].result()
     _check_geometry(rows, data)
-
-
-FAULTS = {
-    "late_start": lambda d: fb.late_start(d, 0.5),
-    "time_jump": lambda d: fb.time_jump(d, 200, -100.0),
-    "gap": lambda d: fb.gap(d, 200, 3600.0),
-    "burst": lambda d: fb.burst(d, 200),
-    "future_stamp": lambda d: fb.future_stamp(d, 200),
-    "swap_pairs": lambda d: fb.swap_pairs(d, 200, 240),
-}
 
 
 SWAPPED_STAMPS = pytest.mark.xfail(strict=True, reason="issue 13 open: FOA stamps swapped in pairs (3 s wrong) look "
@@ -115,11 +167,10 @@ SWAPPED_STAMPS = pytest.mark.xfail(strict=True, reason="issue 13 open: FOA stamp
 
 @pytest.mark.parametrize("fault, geometry, seed", [
     pytest.param(fault, geometry, seed, marks=SWAPPED_STAMPS) if fault == "swap_pairs" else (fault, geometry, seed)
-    for geometry, seed in (("circle", 41), ("weave", 42)) for fault in sorted(FAULTS)])
-def test_track_comes_back_after_fault(fault, geometry, seed, tmp_path, ros_context):
-    data = FAULTS[fault](fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, n_pings=400)))
+    for geometry, seed in FAULT_GEOMETRIES for fault in sorted(FAULTS)])
+def test_track_comes_back_after_fault(fault, geometry, seed, replayed):
+    data, rows, counters = replayed[("fault", fault, geometry, seed)].result()
     end = data.faults[-1].ping + (40 if fault == "swap_pairs" else 0)
-    result, rows = _replay(tmp_path, data, ros_context)
     after = [r for r in rows if r[0] >= end]
     covering = [r for r in after if r[1] != LOST and _nees(r) <= COVER_3DOF]
     assert covering and covering[0][0] - end <= 30, \
@@ -129,7 +180,6 @@ def test_track_comes_back_after_fault(fault, geometry, seed, tmp_path, ros_conte
     later = [r for r in after if r[0] >= tracking[0][0] and r[1] == TRACKING]
     wrong = [r[0] for r in later if _nees(r) > chi2.ppf(0.9999, 3)]
     assert len(wrong) <= 0.02 * len(later), f"TRACKING but not covered at pings {wrong[:10]}"
-    counters = result.counters
     if fault == "burst":
         assert counters["foa_rate_limited"] >= 2900          # bounded work, counted
     if fault == "future_stamp":
