@@ -1,7 +1,8 @@
 """Isolation: every `foa run` / `foa replay` joins a DDS domain of its own whatever
 ROS_DOMAIN_ID says, so two runs started together record exactly what each records alone (one
 in-process, one as OS processes); a stranger publishing on one of the run's topics in the
-run's domain stops the run with exit 2 and a message naming it, at start and mid-run."""
+run's domain stops the run with exit 2 and a message naming it, at start and mid-run. The
+stranger cases run together, each in a domain of its own."""
 
 import os
 import subprocess
@@ -85,69 +86,101 @@ class Stranger:
         self.context.destroy()
 
 
-def _free_domain():
+def _free_domains(n):
+    """n distinct free domain ids (foa takes each one's lock itself with --domain-id)."""
     from foa_common.isolation import lease_domain
 
-    lease = lease_domain()
-    lease.release()          # foa takes the lock itself with --domain-id
-    return lease.domain_id
+    leases = [lease_domain() for _ in range(n)]
+    for lease in leases:
+        lease.release()
+    return [lease.domain_id for lease in leases]
 
 
-def test_a_stranger_already_there_is_refused_before_the_run(tmp_path):
-    domain = _free_domain()
-    stranger = Stranger(domain)
-    try:
-        out = subprocess.run(_foa_cmd(*_run_args(tmp_path / "r", 0, False), "--domain-id", str(domain)),
-                             capture_output=True, text=True, timeout=TIMEOUT)
-    finally:
-        stranger.close()
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert "stranger" in out.stderr and "/usv/acoustic/foa" in out.stderr and "intruder" in out.stderr
-    assert "Traceback" not in out.stderr
-
-
-@pytest.mark.parametrize("processes, name, topic", [
+MID_RUN = [
     (False, "intruder", "/usv/acoustic/foa"),
     (True, "intruder", "/usv/acoustic/foa"),
     (True, "auv_sim", "/sim/auv/ground_truth"),     # one of the run's own names, from another process
-])
-def test_a_stranger_appearing_mid_run_stops_it(tmp_path, processes, name, topic):
-    domain = _free_domain()
-    run = tmp_path / "r"
-    proc = subprocess.Popen(_foa_cmd("run", "--steps", "100000", "--out", str(run), "--no-progress", "--no-figures",
-                                     "--domain-id", str(domain), *(["--processes"] if processes else [])),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    stranger = None
+]
+
+
+@pytest.fixture(scope="module")
+def strangers(together_and_alone, tmp_path_factory):
+    """Every stranger case at once, each in a DDS domain of its own: {case: (exit code, stdout,
+    stderr)}, with case "before" (a run started where a stranger already is), "replay" (the same
+    for a replay of a_alone's bag) and each MID_RUN (processes, name, topic): a long run that a
+    stranger joins 2 s after its bag has begun; for those also "alive at <case>": whether the
+    run was still going when the stranger came."""
+    base, _ = together_and_alone
+    work = tmp_path_factory.mktemp("strangers")
+    cases = ["before", "replay", *MID_RUN]
+    domains = dict(zip(cases, _free_domains(len(cases))))
+    commands = {
+        "before": _foa_cmd(*_run_args(work / "before", 0, False)),
+        "replay": _foa_cmd("replay", str(base / "a_alone" / "bag"), "--out", str(work / "replay"), "--no-progress"),
+    }
+    for i, case in enumerate(MID_RUN):
+        commands[case] = _foa_cmd("run", "--steps", "100000", "--out", str(work / f"mid{i}"), "--no-progress",
+                                  "--no-figures", *(["--processes"] if case[0] else []))
+    runs = {case: work / f"mid{i}" for i, case in enumerate(MID_RUN)}
+    present, procs, logs, began, out = [], {}, {}, {}, {}
     try:
-        mcap_file = run / "bag" / "bag.mcap"
+        for case in ("before", "replay"):
+            present.append(Stranger(domains[case]))
+        for i, case in enumerate(cases):
+            logs[case] = (open(work / f"{i}.out", "w+"), open(work / f"{i}.err", "w+"))
+            procs[case] = subprocess.Popen([*commands[case], "--domain-id", str(domains[case])], text=True,
+                                           stdout=logs[case][0], stderr=logs[case][1])
         deadline = time.monotonic() + 90
-        while not (mcap_file.exists() and mcap_file.stat().st_size > 0 and (run / "config.yaml").exists()):
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "the run never started"
+        while any(proc.poll() is None for proc in procs.values()):
+            assert time.monotonic() < deadline + 60, "a stranger case did not end"
+            for case, run in runs.items():
+                if case in began:
+                    if began[case] is not True and time.monotonic() - began[case] >= 2.0:    # well into the run
+                        out[f"alive at {case}"] = procs[case].poll() is None
+                        present.append(Stranger(domains[case], case[2], case[1]))
+                        began[case] = True
+                    continue
+                mcap_file = run / "bag" / "bag.mcap"
+                if mcap_file.exists() and mcap_file.stat().st_size > 0 and (run / "config.yaml").exists():
+                    began[case] = time.monotonic()
+                else:
+                    assert procs[case].poll() is None, f"{case}: the run ended before it began"
+                    assert time.monotonic() < deadline, f"{case}: the run never started"
             time.sleep(0.1)
-        time.sleep(2.0)      # well into the run
-        assert proc.poll() is None
-        stranger = Stranger(domain, topic, name)
-        out, err = proc.communicate(timeout=60)
+        for case, proc in procs.items():
+            logs[case][0].seek(0)
+            logs[case][1].seek(0)
+            out[case] = (proc.returncode, logs[case][0].read(), logs[case][1].read())
+        return out
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-        if stranger is not None:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        for fo, fe in logs.values():
+            fo.close()
+            fe.close()
+        for stranger in present:
             stranger.close()
-    assert proc.returncode == 2, out + err
+
+
+def test_a_stranger_already_there_is_refused_before_the_run(strangers):
+    returncode, stdout, stderr = strangers["before"]
+    assert returncode == 2, stdout + stderr
+    assert "stranger" in stderr and "/usv/acoustic/foa" in stderr and "intruder" in stderr
+    assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("processes, name, topic", MID_RUN)
+def test_a_stranger_appearing_mid_run_stops_it(strangers, processes, name, topic):
+    case = (processes, name, topic)
+    assert strangers[f"alive at {case}"]
+    returncode, out, err = strangers[case]
+    assert returncode == 2, out + err
     assert "stranger" in err and topic in err and name in err and "Traceback" not in err
 
 
-def test_replay_refuses_a_stranger(together_and_alone, tmp_path):
-    base, _ = together_and_alone
-    domain = _free_domain()
-    stranger = Stranger(domain)
-    try:
-        out = subprocess.run(_foa_cmd("replay", str(base / "a_alone" / "bag"), "--out", str(tmp_path / "rep"),
-                                      "--no-progress", "--domain-id", str(domain)),
-                             capture_output=True, text=True, timeout=TIMEOUT)
-    finally:
-        stranger.close()
-    assert out.returncode == 2, out.stdout + out.stderr
-    assert "stranger" in out.stderr and "intruder" in out.stderr and "Traceback" not in out.stderr
+def test_replay_refuses_a_stranger(strangers):
+    returncode, stdout, stderr = strangers["replay"]
+    assert returncode == 2, stdout + stderr
+    assert "stranger" in stderr and "intruder" in stderr and "Traceback" not in stderr
