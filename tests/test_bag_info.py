@@ -1,10 +1,11 @@
 """`foa info BAG` (like `ros2 bag info`, plus the run config and seed), on a complete run bag,
 its .mcap file and a killed recorder's bag; and the one-line verdict that ends `foa run` and
-`foa replay` (exit 0 with estimates)."""
+`foa replay` (exit 0 with estimates). The complete run and the killed one are started together."""
 
 import signal
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 import yaml
@@ -17,11 +18,38 @@ def _foa(*args, timeout=240):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("info") / "run"
-    proc = _foa("run", "--steps", "24", "--seed", "3", "--out", str(out), "--no-progress", "--no-figures")
+def runs(tmp_path_factory):
+    """Two runs started together (each in a DDS domain of its own): {"complete": (run folder,
+    CompletedProcess)} of 24 steps, seed 3; {"killed": run folder}: seed 9, chunks of 8 KiB,
+    SIGKILLed once its bag holds 40 kB."""
+    base = tmp_path_factory.mktemp("info")
+    out, killed = base / "run", base / "killed"
+    long_run = subprocess.Popen(["foa", "run", "--steps", "100000", "--seed", "9", "--out", str(killed),
+                                 "--no-progress", "--no-figures", "--chunk-size", "8192"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            complete = pool.submit(_foa, "run", "--steps", "24", "--seed", "3", "--out", str(out), "--no-progress",
+                                   "--no-figures")
+            mcap_file = killed / "bag" / "bag.mcap"
+            deadline = time.monotonic() + 120
+            while not (mcap_file.exists() and mcap_file.stat().st_size > 40_000):
+                assert long_run.poll() is None and time.monotonic() < deadline
+                time.sleep(0.1)
+            long_run.send_signal(signal.SIGKILL)
+            long_run.wait(timeout=30)
+            proc = complete.result()
+    finally:
+        if long_run.poll() is None:
+            long_run.kill()
+            long_run.wait()
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    return out, proc
+    return {"complete": (out, proc), "killed": killed}
+
+
+@pytest.fixture(scope="module")
+def run(runs):
+    return runs["complete"]
 
 
 def test_run_ends_with_a_verdict(run):
@@ -63,18 +91,9 @@ def test_info_lists_topics_types_counts_duration_config_and_seed(run, target):
     assert "Type: foa_interfaces/msg/FoaMeasurement" in text
 
 
-def test_info_on_a_killed_recorder_bag(tmp_path):
-    run = tmp_path / "killed"
-    proc = subprocess.Popen(["foa", "run", "--steps", "100000", "--seed", "9", "--out", str(run), "--no-progress",
-                             "--no-figures", "--chunk-size", "8192"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
-    mcap_file = run / "bag" / "bag.mcap"
-    deadline = time.monotonic() + 120
-    while not (mcap_file.exists() and mcap_file.stat().st_size > 40_000):
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.1)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=30)
+def test_info_on_a_killed_recorder_bag(runs):
+    run = runs["killed"]
+    assert not (run / "bag" / "metadata.yaml").exists()     # killed: never finalised
     out = _foa("info", str(run / "bag"))
     assert out.returncode == 0, out.stderr
     assert "Seed:              9" in out.stdout and "/usv/acoustic/foa" in out.stdout

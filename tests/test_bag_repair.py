@@ -6,6 +6,7 @@ import signal
 import subprocess
 import time
 
+import pytest
 from mcap.exceptions import McapError
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
@@ -29,7 +30,21 @@ def _complete_chunk_messages(path):
     return count
 
 
-def test_killed_recorder_bag_is_repaired(tmp_path):
+@pytest.fixture
+def uninterrupted(tmp_path):
+    """The uninterrupted reference run, started at once so that it goes beside the run that is
+    killed (each in a DDS domain of its own): (process, run folder, log file)."""
+    run, log = tmp_path / "full", tmp_path / "full.log"
+    with open(log, "w") as fh:
+        proc = subprocess.Popen(["foa", "run", "--steps", "400", "--seed", "2", "--out", str(run), "--no-progress",
+                                 "--no-figures"], stdout=fh, stderr=subprocess.STDOUT)
+    yield proc, run, log
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def test_killed_recorder_bag_is_repaired(tmp_path, uninterrupted):
     run = tmp_path / "killed"
     proc = subprocess.Popen(["foa", "run", "--steps", "400", "--seed", "2", "--out", str(run), "--no-progress",
                              "--no-figures", "--chunk-size", str(CHUNK)],
@@ -51,10 +66,9 @@ def test_killed_recorder_bag_is_repaired(tmp_path):
     repaired = bag_messages(tmp_path / "repaired")            # a complete bag: rosbags opens it
     assert len(repaired) >= in_chunks > 100
 
-    full = subprocess.run(["foa", "run", "--steps", "400", "--seed", "2", "--out", str(tmp_path / "full"),
-                           "--no-progress", "--no-figures"], capture_output=True, text=True, timeout=300)
-    assert full.returncode == 0, full.stderr
-    reference = canonical_messages(bag_messages(tmp_path / "full" / "bag"))
+    full, full_run, full_log = uninterrupted
+    assert full.wait(timeout=300) == 0, full_log.read_text()
+    reference = canonical_messages(bag_messages(full_run / "bag"))
     kept = canonical_messages(repaired)
     # Same messages as the uninterrupted run's first part (compared as sets by time: a bag is read in log-time order).
     cut = max(t for _, t, _ in kept)

@@ -147,6 +147,8 @@ def test_replay_serves_estimate_truth_and_path_and_writes_the_same_estimates(run
     base = runs[0]
     wanted = {"/foa/auv/estimate", "/foa/auv/estimate/ellipse", "/foa/auv/truth", "/foa/usv", "/foa/usv/gps",
               "/foa/planner/path"}
+    # (the replay without the view runs beside it, in a domain of its own)
+    plain = Command("replay", str(base / "plain" / "bag"), "--out", str(tmp_path / "plain"), "--no-progress")
     live = Command("replay", str(base / "plain" / "bag"), "--out", str(tmp_path / "live"), "--no-progress",
                    "--foxglove", "--foxglove-port", "0", "--foxglove-hold", "60")
     port = int(live.wait_line(r"live view on ws://127\.0\.0\.1:(\d+)", 60).group(1))
@@ -156,9 +158,8 @@ def test_replay_serves_estimate_truth_and_path_and_writes_the_same_estimates(run
     rc, out = live.finish()
     assert rc == 0, out
     assert not sorted(wanted - set(received)), f"got {sorted(received)}"
-    plain = subprocess.run(["foa", "replay", str(base / "plain" / "bag"), "--out", str(tmp_path / "plain"),
-                            "--no-progress"], capture_output=True, text=True, timeout=120)
-    assert plain.returncode == 0, plain.stdout + plain.stderr
+    plain_rc, plain_out = plain.finish(120)
+    assert plain_rc == 0, plain_out
     assert (tmp_path / "live" / "estimates.csv").read_text() == (tmp_path / "plain" / "estimates.csv").read_text()
 
 

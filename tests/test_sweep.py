@@ -1,6 +1,7 @@
 """`foa sweep` on a tiny grid: two local workers, killed mid-sweep and resumed, give the same
 runs.csv as an uninterrupted sweep on a Dask LocalCluster (loopback); the aggregated tables
-and figures are written; a bad factor or override is refused."""
+and figures are written; a bad factor is refused (a bad override, as every refusal of the
+command: tests/test_bad_input.py)."""
 
 import os
 import pathlib
@@ -22,29 +23,23 @@ def _sweep(out, *extra, timeout=300):
 
 
 def test_sweep_killed_and_resumed_equals_uninterrupted_dask_sweep(tmp_path):
-    out = tmp_path / "resumed"
-    proc = subprocess.Popen(["foa", "sweep", "--out", str(out), *GRID, "--workers", "2", "--no-progress",
-                             "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    deadline = time.monotonic() + 120
-    while len(sweep.read_rows(out / "runs.csv")) < 1:
-        assert proc.poll() is None, "the sweep ended before it was interrupted"
-        assert time.monotonic() < deadline, "no run finished in 120 s"
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
-    partial = sweep.read_rows(out / "runs.csv")
-    assert 1 <= len(partial) < 8, "the kill came too late to test resuming"
-    resumed = _sweep(out, "--workers", "2")
-    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
-    assert f"({len(partial)} already there)" in resumed.stdout
-
     from distributed import LocalCluster
 
+    # The uninterrupted sweep on a Dask LocalCluster goes beside the local one that is killed
+    # and resumed (the runs are the fast path: no DDS).
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:
-        dask = _sweep(tmp_path / "dask", "--scheduler", cluster.scheduler_address, "--no-figures")
-    assert dask.returncode == 0, dask.stdout + dask.stderr
+        dask = subprocess.Popen(["foa", "sweep", "--out", str(tmp_path / "dask"), *GRID, "--no-progress",
+                                 "--scheduler", cluster.scheduler_address, "--no-figures"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            out = _killed_and_resumed(tmp_path / "resumed")
+            dask_out = dask.communicate(timeout=300)[0]
+        finally:
+            if dask.poll() is None:
+                dask.kill()
+                dask.communicate()
+    assert dask.returncode == 0, dask_out
     a = (out / "runs.csv").read_text()
     b = (tmp_path / "dask" / "runs.csv").read_text()
     assert a == b
@@ -64,13 +59,32 @@ def test_sweep_killed_and_resumed_equals_uninterrupted_dask_sweep(tmp_path):
     assert (page.parent / "figures" / "fig8_rmse.png").exists()
 
 
-def test_factor_plan_and_refusals(tmp_path):
+def _killed_and_resumed(out):
+    """A local sweep with two workers into `out`, SIGKILLed once one run is written, then
+    resumed to the end; returns out."""
+    proc = subprocess.Popen(["foa", "sweep", "--out", str(out), *GRID, "--workers", "2", "--no-progress",
+                             "--no-figures"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(sweep.read_rows(out / "runs.csv")) < 1:
+        assert proc.poll() is None, "the sweep ended before it was interrupted"
+        assert time.monotonic() < deadline, "no run finished in 120 s"
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    partial = sweep.read_rows(out / "runs.csv")
+    assert 1 <= len(partial) < 8, "the kill came too late to test resuming"
+    resumed = _sweep(out, "--workers", "2")
+    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    assert f"({len(partial)} already there)" in resumed.stdout
+    return out
+
+
+def test_factor_plan_and_refusals():
     tasks = sweep.build_plan("factors", runs=2, cases=["case2"], factors=["step_period"], duration=30)
     assert len(tasks) == 5 * 2
     assert {t.value for t in tasks} == {"1.0", "2.0", "3.0", "4.0", "5.0"}
     assert all("run.step_period=" + t.value in t.overrides for t in tasks)
     with pytest.raises(ValueError, match="unknown factors"):
         sweep.build_plan("factors", factors=["salinity"])
-    out = subprocess.run(["foa", "sweep", "--out", str(tmp_path / "x"), "-p", "run.seed=-1"],
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 2 and "seed" in out.stderr
+    # (`foa sweep -p run.seed=-1` and the other refusals of the command: tests/test_bad_input.py)
