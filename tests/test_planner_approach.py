@@ -132,3 +132,16 @@ def test_node_reports_the_approach(ros_context):
         assert node.last_command.linear.x == pytest.approx(3.0)
     finally:
         node.destroy_node()
+
+
+def test_commands_never_exceed_the_usv_speed_limit():
+    # A (wrongly) fast estimate: eq. 22's v_bar = 1.15 x 5 m/s and the approach speed are capped
+    # at max_speed, so the USV is never asked for more than it has.
+    from foa_planner.planner import Planner, PlannerConfig
+
+    cfg = PlannerConfig(max_speed=4.0)
+    planner = Planner(cfg)
+    assert planner.reference_speed(np.array([0.0, 0.0, -50.0, 5.0, 0.0, 0.0])) == pytest.approx(4.0)
+    assert planner.reference_speed(np.array([0.0, 0.0, -50.0, 1.0, 0.0, 0.0])) == pytest.approx(1.15)
+    with pytest.raises(ValueError):
+        PlannerConfig(max_speed=0.5).validate()

@@ -199,6 +199,9 @@ def node_parameters(cfg: dict) -> dict:
     datum = params["usv_sim"].get("datum", next(p.default for p in USV_PARAMS if p.name == "datum"))
     for node in ("estimator", "planner"):
         params[node].setdefault("datum", list(datum))
+    # The planner never asks the simulated USV for more speed than it has.
+    params["planner"].setdefault("max_speed", float(params["usv_sim"].get(
+        "max_speed", next(p.default for p in USV_PARAMS if p.name == "max_speed"))))
     return params
 
 

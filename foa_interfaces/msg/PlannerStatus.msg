@@ -15,10 +15,10 @@ string MODE_SAFE_PATTERN = "safe_pattern"
 string mode                      # the mode that produced the command this step
 string reason                    # why the mode was chosen (e.g. "estimate not tracking")
 
-float64 cost_f1                  # observability term: sum over horizon of sum sqrt(CRLB) [m, m/s]
+float64 cost_f1                  # observability term, raw: sum over horizon of sum sqrt(CRLB) [m, m/s] (cost crlb) or of the predicted posterior position std [m] (cost posterior)
 float64 cost_f2                  # tracking term d1 + d2 summed over horizon [m]
 float64 cost_f3                  # heading term |theta_v| summed over horizon [rad]
-float64 cost_total               # alpha1 F1 + alpha2 F2 + alpha3 F3 [-]
+float64 cost_total               # alpha1 F1' + alpha2 F2' + alpha3 F3' [-]: the terms as the planner scales them (parameter normalise, docs/planner.md); F1..F3 above stay raw
 
 float64 solve_time               # wall time of the optimisation [s]
 uint32 iterations                # optimiser iterations run

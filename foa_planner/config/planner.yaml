@@ -26,6 +26,8 @@ planner:
     iterations: 20  # PSO iterations (>= 1, <= 10000)
     max_turn_rate: 0.2  # turn rate bound |omega| (eq. 22) [rad/s] (> 0, <= 5)
     min_reference_speed: 1.0  # floor of v_bar = 1.15 |v_u_xy| [m/s] (> 0, <= 20)
+    # basis: usv_sim's max_speed; set it to the real vehicle's
+    max_speed: 4.0  # the USV's speed limit: v_bar (eq. 22) and the approach speed are capped at it [m/s] (> 0, <= 20)
     safe_speed: 1.5  # safe pattern speed [m/s] (>= 0, <= 20)
     safe_turn_rate: 0.05  # safe pattern turn rate (a slow circle) [rad/s] (>= -2, <= 2)
     command_latency_steps: 1  # steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once (>= 0, <= 1)

@@ -54,6 +54,7 @@ PARAMS = (
     Param("iterations", 20, "PSO iterations", "", low=1, high=10000),
     Param("max_turn_rate", 0.2, "turn rate bound |omega| (eq. 22)", "rad/s", low=0.0, high=5.0, low_exclusive=True),
     Param("min_reference_speed", 1.0, "floor of v_bar = 1.15 |v_u_xy|", "m/s", low=0.0, high=20.0, low_exclusive=True),
+    Param("max_speed", 4.0, "the USV's speed limit: v_bar (eq. 22) and the approach speed are capped at it", "m/s", low=0.0, high=20.0, low_exclusive=True, basis="usv_sim's max_speed; set it to the real vehicle's"),
     Param("safe_speed", 1.5, "safe pattern speed", "m/s", low=0.0, high=20.0),
     Param("safe_turn_rate", 0.05, "safe pattern turn rate (a slow circle)", "rad/s", low=-2.0, high=2.0),
     Param("command_latency_steps", 1, "steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once", "", low=0, high=1),
@@ -101,7 +102,7 @@ class PlannerNode(Node):
         acoustic_only = p["acoustic_only"]
         config = PlannerConfig(
             mode=p["mode"], seed=p["seed"], max_turn_rate=p["max_turn_rate"],
-            min_reference_speed=p["min_reference_speed"], safe_speed=p["safe_speed"],
+            min_reference_speed=p["min_reference_speed"], max_speed=p["max_speed"], safe_speed=p["safe_speed"],
             safe_turn_rate=p["safe_turn_rate"], command_latency_steps=p["command_latency_steps"],
             approach_range=p["approach_range"], approach_release_range=p["approach_release_range"],
             approach_speed=p["approach_speed"], approach_max_lead=p["approach_max_lead"],

@@ -49,6 +49,7 @@ class PlannerConfig:
     speed_factor: float = 1.15            # v_bar = factor |v_u_xy| (eq. 22)
     lower_speed_fraction: float = 0.9     # v >= fraction v_bar (eq. 22)
     min_reference_speed: float = 1.0      # [m/s] floor of v_bar
+    max_speed: float = 4.0                # [m/s] the USV's speed limit: v_bar and the approach speed never exceed it
     sin_amplitudes: tuple = (30.0, 40.0, 50.0)    # [m] sin_follow_1..3
     sin_periods: tuple = (60.0, 120.0, 180.0)     # [s]
     safe_speed: float = 1.5               # [m/s]
@@ -69,8 +70,9 @@ class PlannerConfig:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if not (self.max_turn_rate > 0 and self.speed_factor > 0 and 0 < self.lower_speed_fraction <= 1
-                and self.min_reference_speed > 0):
-            raise ValueError("turn rate, speed factor and speeds must be positive, lower_speed_fraction in (0, 1]")
+                and self.min_reference_speed > 0 and self.max_speed >= self.min_reference_speed):
+            raise ValueError("turn rate, speed factor and speeds must be positive, lower_speed_fraction in (0, 1], "
+                             "max_speed >= min_reference_speed")
         if len(self.sin_amplitudes) != 3 or len(self.sin_periods) != 3 or min(self.sin_periods) <= 0:
             raise ValueError("three sin_follow amplitudes and positive periods are needed")
         if self.command_latency_steps not in (0, 1):
@@ -109,7 +111,8 @@ class Planner:
         self.approaching = False                   # the approach phase is engaged
 
     def reference_speed(self, x_hat) -> float:
-        return max(self.config.speed_factor * math.hypot(x_hat[3], x_hat[4]), self.config.min_reference_speed)
+        cfg = self.config
+        return min(max(cfg.speed_factor * math.hypot(x_hat[3], x_hat[4]), cfg.min_reference_speed), cfg.max_speed)
 
     def safe(self, usv_state, reason: str) -> Plan:
         self._previous = None
@@ -179,7 +182,7 @@ class Planner:
         if cfg.mode == "optimized" and self._approach(x_hat, usv_state):
             mode = APPROACH
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-            speed = max(cfg.approach_speed, v_bar)
+            speed = min(max(cfg.approach_speed, v_bar), cfg.max_speed)
             inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
             self._previous = None
             reason = (f"approach: USV {separation:.0f} m from the AUV (engages beyond {cfg.approach_range:g} m, "
