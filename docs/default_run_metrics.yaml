@@ -1,29 +1,29 @@
 metrics:
-  estimates: 190
-  first_estimate_time: 33.094415938
-  rmse_position: 4.803076439596579
-  rmse_velocity: 0.14749200192293918
-  final_position_error: 6.530876818301148
-  mean_nees6: 1.9899867259941553
-  mean_nees3: 0.9614279002533636
+  estimates: 194
+  first_estimate_time: 21.087887787
+  rmse_position: 2.8687359084673223
+  rmse_velocity: 0.10190548890950549
+  final_position_error: 2.1946719159172505
+  mean_nees6: 2.7607680216426758
+  mean_nees3: 1.9126848136247923
   nees6_bounds:
-  - 5.517481418653767
-  - 6.50245612644623
+  - 5.522377990029227
+  - 6.497148522520742
   nees3_bounds:
-  - 2.661779919635913
-  - 3.3581551055008254
-  usv_mas: 2.210170601894416
-  usv_matr: 0.16242942843050426
+  - 2.6651805289772046
+  - 3.354343566548107
+  usv_mas: 2.507001893232409
+  usv_matr: 0.10966714836682012
   auv_mas: 1.9993807726091426
   auv_matr: 0.00044344638844959027
   diverged: false
   divergence_reason: ''
-  sse_position: 4383.213224075473
-  sse_velocity: 4.133239219934896
+  sse_position: 1596.5512682307874
+  sse_velocity: 2.014637361957757
 steps: 201
 sim_time: 600.0
-wall_time: 4.220676863000335
-real_time_factor: 142.15729359898936
+wall_time: 11.234988430998783
+real_time_factor: 53.404594378087886
 interrupted: false
 recording:
   recorded:
@@ -37,9 +37,9 @@ recording:
     /usv/cmd_vel: 201
     /usv/gps/fix: 603
     /usv/gps/vel: 603
-    /auv/estimate: 190
-    /auv/estimate/odometry: 190
-    /auv/estimate/path: 19
+    /auv/estimate: 194
+    /auv/estimate/odometry: 194
+    /auv/estimate/path: 20
   lost: {}
 node_counters:
   usv_sim:
@@ -52,3 +52,5 @@ node_counters:
   planner:
     gps_rejected: 0
     estimate_nonfinite: 0
+    gps_covariance_defaulted: 0
+    estimate_turn_rate_nonfinite: 0

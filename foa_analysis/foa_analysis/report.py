@@ -227,11 +227,10 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
         runs = sorted({v["runs"] for v in est.values()})
         lines += ["## The paper's rolling sequential EKF against the consistent iterated EKF", "",
                   f"Optimized trajectory, E = {', '.join(map(str, runs))} runs per cell. A consistent filter has a "
-                  "mean 6-dof NEES near 6 (3-dof near 3). Both run with the run config's process noise "
-                  "(1e-2 m^2/s^4, set to cover the tightest turn): with it the paper's estimator, which reuses "
-                  "each FOA in N windows, is about as consistent as ours in the gentle cases and more accurate; "
-                  "with the small noise of a steady AUV it is over-confident (benchmarks/bench_estimator.py: "
-                  "NEES ~18 against ~6). In case 4 both fall behind the turns.", "",
+                  "mean 6-dof NEES near 6 (3-dof near 3). Both run with the run config's estimator settings "
+                  "(its motion model included); they differ only in the update: the paper's reuses each FOA "
+                  "in N windows (benchmarks/bench_estimator.py measures what that does to its NEES on a "
+                  "steady AUV).", "",
                   "| case | iterated EKF: RMSE pos / vel, NEES6 | rolling sequential EKF: RMSE pos / vel, NEES6 |",
                   "|---|---|---|"]
         for case in sorted({c for c, _ in est}):
