@@ -75,4 +75,16 @@ if ! colcon build --event-handlers console_cohesion- summary- status- \
   tail -n 40 "$WS/log/latest_setup_build.txt" >&2 || true
   die "colcon build failed; full log: ros2_ws/log/latest_setup_build.txt. Re-running scripts/setup.sh resumes the build."
 fi
-say "workspace built: source ros2_ws/env.sh to use it"
+say "workspace built"
+
+# ---- 5. numba kernels -------------------------------------------------------------------
+# The first compile of the FOA model, estimator and planner kernels takes about a minute: longer
+# than the lockstep clock waits for a node (30 s), so a first `foa run` would stall. Compile them
+# into their cache now (seconds when it is warm).
+say "compiling the numba kernels (first time: about a minute)"
+if ! python "$ROOT/scripts/compile_kernels.py" > "$WS/log/latest_compile_kernels.txt" 2>&1 ; then
+  tail -n 20 "$WS/log/latest_compile_kernels.txt" >&2 || true
+  die "compiling the numba kernels failed; full log: ros2_ws/log/latest_compile_kernels.txt"
+fi
+say "$(tail -n 1 "$WS/log/latest_compile_kernels.txt")"
+say "ready: source ros2_ws/env.sh to use it"

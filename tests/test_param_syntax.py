@@ -68,3 +68,23 @@ def test_readme_example_runs_and_config_yaml_holds_typed_values(tmp_path):
     assert saved["config"]["nodes"]["auv_sim"]["start_depth"] == 150.0
     assert saved["node_parameters"]["estimator"]["window_size"] == 10
     assert saved["node_parameters"]["sim_clock"]["step_period"] == 2.0
+
+
+def test_malformed_list_is_a_one_line_refusal():
+    with pytest.raises(runconfig.ConfigError, match="not valid YAML"):
+        runconfig.apply_overrides(runconfig.load(), ["estimator.imm_accel_noise_variances=[1e-5,1e-4"])
+
+
+def test_exponent_literals_from_yaml_files_are_numbers():
+    # PyYAML (YAML 1.1) reads 1e-05 as a string: a --config or --params-file value like the
+    # shipped estimator.yaml's is a number all the same.
+    from foa_common.params import coerce
+    from foa_estimator.node import PARAMS
+
+    spec = {p.name: p for p in PARAMS}
+    assert coerce(spec["imm_accel_noise_variances"], ["1e-05", 0.0001, "1e-4", 0.01]) == [1e-5, 1e-4, 1e-4, 1e-2]
+    assert coerce(spec["accel_noise_variance"], "1e-05") == 1e-5
+    cfg = runconfig.load()
+    cfg["nodes"]["estimator"]["imm_accel_noise_variances"] = ["1e-05", "1e-4", "1e-4", "1e-2"]
+    runconfig.validate(cfg)
+    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 1e-4, 1e-4, 1e-2]

@@ -56,7 +56,8 @@ def add_report(sub) -> None:
     """`foa report SWEEP`."""
     rpt = sub.add_parser("report", help="docs/results.md from a finished sweep: the paper's claims, checked")
     rpt.add_argument("sweep", help="sweep folder")
-    rpt.add_argument("--out", default="docs/results.md", help="markdown file (figures go to its folder's figures/)")
+    rpt.add_argument("--out", default=None, help="markdown file (figures go to its folder's figures/; default: "
+                     "SWEEP/results.md; make study writes docs/results.md)")
     rpt.set_defaults(func=cmd_report)
 
 
@@ -166,6 +167,7 @@ def cmd_report(args) -> int:
     if done < planned:
         raise BadInput(f"{args.sweep} is incomplete: {done} of {planned} planned runs are done; no conclusions "
                        "are written (run the same foa sweep command again to finish it)")
-    report.build(args.sweep, args.out)
-    print(f"wrote {args.out}")
+    out = args.out if args.out is not None else str(pathlib.Path(args.sweep) / "results.md")
+    report.build(args.sweep, out)
+    print(f"wrote {out}")
     return 0

@@ -138,7 +138,8 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
                 f"- **Errors grow with the AUV's MATR, Case 4 worst** (paper): optimized-trajectory position RMSE by "
                 f"increasing AUV MATR: " + ", ".join(f"{c} (MATR {m:.4f} rad/s) {r:.2f} m" for c, m, r in zip(order, matr, rmse))
                 + f"; Spearman rho = {_fmt(rho)} (p = {_fmt(p, 3)}); the worst case is {worst}: "
-                f"{'holds' if worst == 'case4' and rho > 0 else 'does not hold' if rho <= 0 else 'partly holds (rising trend, but the worst case is ' + worst + ')'}.")
+                + (f"{'holds' if worst == 'case4' and rho > 0 else 'does not hold' if rho <= 0 else 'partly holds (rising trend, but the worst case is ' + worst + ')'}."
+                   if np.isfinite(rho) else "not testable here (fewer than three cases)."))
         # Paired comparison: the same seed gives the same AUV truth in every trajectory's run.
         per_seed = {}
         for (case, mode), rows in tabs.get("trajectories", []):

@@ -69,7 +69,7 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
             if value not in known:
                 raise ValueError(f"{option}: unknown {name} {value!r}{nearest(value, known)} (known: {', '.join(known)})")
     spec = yaml.safe_load(pathlib.Path(sweep_config or default_sweep_path()).read_text())
-    base = list(overrides or []) + [f"run.duration={duration or spec['duration']}"]
+    base = list(overrides or []) + [f"run.duration={spec['duration'] if duration is None else duration}"]
     config_path = str(config or runconfig.default_config_path())
     runconfig.apply_overrides(runconfig.load(config_path), base)    # refuse bad overrides now
     studies = ["trajectories", "factors", "estimators"] if study == "all" else [study]

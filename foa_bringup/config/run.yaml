@@ -23,9 +23,8 @@ nodes:
   usv_sim: {}
   estimator:
     # The estimator's default motion model, the IMM (steady and manoeuvre constant-velocity
-    # models and a coordinated turn), is used in the loop too: with one constant-velocity model at the 1e-2 below the
-    # estimate's std stays above the TRACKING bound and the planner never leaves its safe pattern
-    # (`foa run -p estimator.motion_model=cv`: position RMSE 48 m, diverged; imm: 5.9 m).
+    # models, a left and a right coordinated turn), is used in the loop too
+    # (benchmarks/bench_manoeuvre.py compares it with `-p estimator.motion_model=cv` per case).
     # accel_noise_variance then serves the initial batch phase and `motion_model: cv`.
     # The filter's process noise must cover the AUV's manoeuvres, not only its noise: the
     # tightest scripted turn (case4: 2 m/s at 0.05 rad/s) is a 0.1 m/s^2 lateral acceleration,

@@ -104,11 +104,22 @@ def parse_value(text: str):
             return kind(text)
         except ValueError:
             pass
-    value = yaml.safe_load(text)
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"value {text!r} is not valid YAML ({problem})") from None
     if isinstance(value, list):
         # The same for list entries: [1e-5, 1e-2] is two numbers.
         value = [parse_value(v) if isinstance(v, str) else v for v in value]
     return value
+
+
+def _parsed(item, value):
+    try:
+        return parse_value(value)
+    except ConfigError as exc:
+        raise ConfigError(f"-p {item!r}: {exc}") from None
 
 
 def apply_overrides(cfg: dict, overrides) -> dict:
@@ -122,9 +133,9 @@ def apply_overrides(cfg: dict, overrides) -> dict:
         if section == "run":
             if name not in RUN_KEYS:
                 raise ConfigError(f"-p {item!r}: unknown run setting 'run.{name}'{nearest(name, RUN_KEYS, 'run.')}")
-            cfg["run"][name] = parse_value(value)
+            cfg["run"][name] = _parsed(item, value)
         elif section in NODES:
-            cfg["nodes"][section][name] = parse_value(value)
+            cfg["nodes"][section][name] = _parsed(item, value)
         else:
             raise ConfigError(f"-p {item!r}: unknown section {section!r}{nearest(section, ('run',) + NODES)} "
                               f"(run, {', '.join(NODES)})")

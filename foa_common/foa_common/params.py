@@ -120,6 +120,19 @@ def _kind(value) -> str:
     return type(value).__name__
 
 
+def _exponent_number(value):
+    """A number written like 1e-5 that YAML 1.1 (PyYAML) leaves a string, as the number; any other
+    value unchanged."""
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return value
+        if math.isfinite(number) and any(c.isdigit() for c in value):
+            return number
+    return value
+
+
 def coerce(spec: Param, value, label: str | None = None):
     """`value` as the type of `spec`'s default (an integer for a double is converted, and so
     are integer entries of a list of doubles), checked against the spec; ParameterError naming
@@ -137,6 +150,7 @@ def coerce(spec: Param, value, label: str | None = None):
         if isinstance(value, bool) or not isinstance(value, int):
             refuse(f"must be an integer, not {_kind(value)}")
     elif isinstance(default, float):
+        value = _exponent_number(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             refuse(f"must be a number, not {_kind(value)}")
         value = float(value)
@@ -148,6 +162,7 @@ def coerce(spec: Param, value, label: str | None = None):
             refuse(f"must be a list, not {_kind(value)}")
         value = list(value)
         if default and isinstance(default[0], float):
+            value = [_exponent_number(v) for v in value]
             value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
     try:
         spec.check(value)
