@@ -82,6 +82,8 @@ say "workspace built"
 # than the lockstep clock waits for a node (30 s), so a first `foa run` would stall. Compile them
 # into their cache now (seconds when it is warm).
 say "compiling the numba kernels (first time: about a minute)"
+# (the environment again: on a fresh clone the install space did not exist when it was sourced)
+FOA_ENV_QUIET=1 source "$WS/env.sh"
 if ! python "$ROOT/scripts/compile_kernels.py" > "$WS/log/latest_compile_kernels.txt" 2>&1 ; then
   tail -n 20 "$WS/log/latest_compile_kernels.txt" >&2 || true
   die "compiling the numba kernels failed; full log: ros2_ws/log/latest_compile_kernels.txt"
