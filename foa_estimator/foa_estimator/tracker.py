@@ -119,7 +119,7 @@ class FoaTracker:
         self._batch: List[FoaObservation] = []          # FOAs since the track started (batch refits)
         self._stamps: deque = deque(maxlen=25)          # recent processed stamps (ping interval)
         self._recent: deque = deque(maxlen=self.config.init_max_measurements)  # for the batch check
-        self._manoeuvring: deque = deque(maxlen=self.config.init_max_measurements)  # ... and its mode's P(manoeuvre)
+        self._turning: deque = deque(maxlen=self.config.init_max_measurements)  # ... and the track's |turn rate|
         self._interval_key, self._interval = None, None
         self._since_check = 0
         self._consecutive_too_old = 0
@@ -313,7 +313,7 @@ class FoaTracker:
                                 obs.time if accepted else state.last_accepted, resolved_for, inconsistent_for,
                                 False, False)
         self._recent.append(obs)
-        self._manoeuvring.append(self.manoeuvre_probability())
+        self._turning.append(abs(self.turn_rate()))
         if not lost_reason:
             reason = self._batch_check() or reason
         if lost_reason:
@@ -337,12 +337,15 @@ class FoaTracker:
         self._since_check += 1
         if not cfg.batch_check_every or self._since_check < cfg.batch_check_every:
             return ""
-        if len(self._recent) < min(self._recent.maxlen, 2 * cfg.window_size):
+        if len(self._recent) < self._recent.maxlen:
+            # A short batch has ghost optima of its own (the reason the initiator carries
+            # hypotheses): it cannot arbitrate against a track; wait for the full batch.
             return ""
         self._since_check = 0
-        if max(self._manoeuvring) > 0.5:
-            # The check's batch fit is one constant velocity: over a manoeuvre the track's own
-            # turn or manoeuvre model knows better (a CV fit explains the FOAs of a turn with a
+        if max(self._turning) > cfg.batch_check_max_turn_rate:
+            # The check's batch fit is one constant velocity: over a turn the track's own turn
+            # models know better (only a turn the track believes in counts: a mode's start
+            # probabilities, which favour the manoeuvre models, do not stop the check) (a CV fit explains the FOAs of a turn with a
             # wrong state and a good chi-square: FOA alone barely sees the cross-range error).
             self.counters["batch_check_skipped_manoeuvre"] += 1
             return ""
