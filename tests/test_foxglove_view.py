@@ -114,13 +114,16 @@ def runs(tmp_path_factory):
     received, schemas = receive(port, RUN_CHANNELS)
     live.wait_line(r"live view: holding", 120)
     live.proc.send_signal(signal.SIGINT)          # ends the hold
-    live_rc, live_out = live.finish()
+    live_rc, live_out = live.finish(180)
     plain_rc, plain_out = plain.finish(240)
     assert plain_rc == 0, plain_out
     assert live_rc == 0, live_out
     return base, received, schemas, port, live_out
 
 
+# On a fresh clone's first suite run the live run has been seen not to end within 60 s of the
+# SIGINT that ends its hold (CI of 65e332b; it passes warm): one rerun, and a longer wait.
+@pytest.mark.flaky(reruns=1)
 def test_run_serves_every_channel_with_foxglove_schemas(runs):
     _, received, schemas, port, out = runs
     assert port > 0
@@ -134,6 +137,7 @@ def test_run_serves_every_channel_with_foxglove_schemas(runs):
     assert any(s["status"] in ("tracking", "degraded") for s in status)
 
 
+@pytest.mark.flaky(reruns=1)
 def test_live_view_does_not_change_the_recorded_bag(runs):
     base = runs[0]
     plain = canonical_messages(bag_messages(base / "plain" / "bag"))
@@ -143,6 +147,7 @@ def test_live_view_does_not_change_the_recorded_bag(runs):
     assert (base / "live" / "config.yaml").read_text() == (base / "plain" / "config.yaml").read_text()
 
 
+@pytest.mark.flaky(reruns=1)
 def test_replay_serves_estimate_truth_and_path_and_writes_the_same_estimates(runs, tmp_path):
     base = runs[0]
     wanted = {"/foa/auv/estimate", "/foa/auv/estimate/ellipse", "/foa/auv/truth", "/foa/usv", "/foa/usv/gps",
