@@ -10,6 +10,7 @@ import queue
 import re
 import signal
 import subprocess
+import sys
 import threading
 import time
 
@@ -27,11 +28,20 @@ RUN_CHANNELS = {"/foa/auv/estimate": "foxglove.Odometry", "/foa/auv/estimate/ell
 WAIT_S = 90.0
 
 
+# The live command starts with SIGINT as a terminal delivers Ctrl-C (default), whatever the
+# suite was started with: a runner that starts it in the background without job control has
+# SIGINT ignored, children inherit that, Python then installs no KeyboardInterrupt handler, and
+# the SIGINT that ends the hold was lost (the hold ran its 60 s: "did not end within 60 s").
+_WITH_DEFAULT_SIGINT = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                        "os.execvp(sys.argv[1], sys.argv[1:])")
+
+
 class Command:
     """A `foa` subprocess whose stdout lines are read by a thread (waits on them are bounded)."""
 
     def __init__(self, *args):
-        self.proc = subprocess.Popen(["foa", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.proc = subprocess.Popen([sys.executable, "-c", _WITH_DEFAULT_SIGINT, "foa", *args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         self.lines, self.seen = queue.Queue(), []
         threading.Thread(target=self._read, daemon=True).start()
 
