@@ -157,9 +157,6 @@ def test_live_view_does_not_change_the_recorded_bag(runs):
     assert (base / "live" / "config.yaml").read_text() == (base / "plain" / "config.yaml").read_text()
 
 
-@pytest.mark.xfail(strict=False, reason="open: on a fresh clone's first suite run (CI of fe472bf) the live replay "
-                   "did not finish in time even after a rerun; it passes warm (20 s). Not strict: it passes in a "
-                   "warm tree; the cause (first-run start-up of the replay's live view) is not found")
 def test_replay_serves_estimate_truth_and_path_and_writes_the_same_estimates(runs, tmp_path):
     base = runs[0]
     wanted = {"/foa/auv/estimate", "/foa/auv/estimate/ellipse", "/foa/auv/truth", "/foa/usv", "/foa/usv/gps",
@@ -171,8 +168,8 @@ def test_replay_serves_estimate_truth_and_path_and_writes_the_same_estimates(run
     port = int(live.wait_line(r"live view on ws://127\.0\.0\.1:(\d+)", 60).group(1))
     received, _ = receive(port, wanted)
     live.wait_line(r"live view: holding", 120)
-    live.proc.send_signal(signal.SIGINT)
-    rc, out = live.finish()
+    live.proc.send_signal(signal.SIGINT)          # ends the hold
+    rc, out = live.finish(180)
     assert rc == 0, out
     assert not sorted(wanted - set(received)), f"got {sorted(received)}"
     plain_rc, plain_out = plain.finish(120)
