@@ -49,6 +49,15 @@ class EstimatorConfig:
     init_fit_probability: float = 1e-6     # a fit whose chi-square p-value is below this is refused
     init_covariance_inflation: float = 1.0  # variance factor on the initial fit's covariance
     init_hypothesis_chi2: float = 18.0     # keep initial optima within this chi-square of the best (2 x resolve_log_ratio)
+    # The batch phase ends on a fit only where its chi-square is quadratic: at the +-2 sigma
+    # points of its Fisher covariance (each principal axis) the chi-square rises by 4 / this
+    # to 4 x this. A short batch's chi-square can be a curved valley: its linearised
+    # covariance then describes neither the valley nor the error, and a track handed over on
+    # it goes TRACKING confidently wrong (tests/test_estimator_batch_gaussian.py: a USV
+    # orbiting the AUV, after 12 FOAs a fit 39 m off with a 9 m std, its chi-square 18 x the
+    # quadratic's; after 30 FOAs right and 1.02 x; the third-party bag of tests/test_replay.py
+    # the same). <= 1 disables the check.
+    init_max_nonlinearity: float = 2.0
     max_hypotheses: int = 4                # modes carried at once
     resolve_log_ratio: float = 9.0         # log likelihood ratio at which the dominant mode wins
     prune_log_ratio: float = 30.0          # a mode this far behind is dropped at once
@@ -135,6 +144,8 @@ class EstimatorConfig:
         for name in ("max_hypotheses", "consistency_window", "iterations", "init_retry_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if math.isnan(self.init_max_nonlinearity):
+            raise ValueError("init_max_nonlinearity must be a number")
         if self.init_max_measurements < self.window_size:
             raise ValueError("init_max_measurements must be >= window_size")
         if not 0 < self.gate_probability < 1:

@@ -18,6 +18,8 @@ Global search, then local refinement (Stone Soup's initiator role):
    the batch, times `init_covariance_inflation` (a short window's error is not Gaussian).
    An optimum whose information is singular or ill-conditioned gives no hypothesis: that
    batch cannot fix the state (a straight USV track), a later one will.
+`nonlinearity` says whether a fit's chi-square is quadratic around it, i.e. whether its
+Gaussian (x, P) describes the batch: the tracker ends its batch phase only on such a fit.
 """
 
 from __future__ import annotations
@@ -249,6 +251,47 @@ class FoaInitiator:
             return math.inf
         limit = self.config.init_outlier_sigma
         return float(chi - np.sum(np.maximum(resid ** 2 - limit ** 2, 0.0)))
+
+    def nonlinearity(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation],
+                     k: float = 2.0) -> float:
+        """How far the batch's chi-square around the fit x departs from the quadratic its
+        Fisher information describes: at x +- k sigma along each principal axis of the Fisher
+        covariance the quadratic rises by k^2; returns the largest factor (>= 1) between the
+        actual rise and k^2 (1: Gaussian; inf where the model is undefined there or the
+        information singular). FOAs beyond init_outlier_sigma at x are left out, as the fits
+        trim them."""
+        pool = sorted(pool, key=lambda o: o.time)
+        now = pool[-1].time
+        step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
+        a = self._arrays(pool, depths, now, step)
+        m = self.model
+
+        def evaluate(point, keep):
+            return _evaluate(np.asarray(point, dtype=float), a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"],
+                             a["given"], a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"], a["d_val"],
+                             a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2, m.k_e_db,
+                             m.path_loss_exponent, m.reference_distance, m.min_variance, a["approx"], True)
+
+        ok, _, _, _, resid = evaluate(x, np.ones(len(pool), dtype=bool))
+        if not ok:
+            return math.inf
+        keep = np.abs(resid) <= self.config.init_outlier_sigma
+        ok, chi0, info, _, _ = evaluate(x, keep)
+        try:
+            values, vectors = np.linalg.eigh(np.linalg.inv(info))
+        except np.linalg.LinAlgError:
+            return math.inf
+        if not ok or not np.all(values > 0):
+            return math.inf
+        worst = 1.0
+        for i in range(STATE_DIM):
+            for sign in (-1.0, 1.0):
+                ok, chi, _, _, _ = evaluate(x + sign * k * math.sqrt(values[i]) * vectors[:, i], keep)
+                rise = (chi - chi0) / (k * k)
+                if not ok or rise <= 0:
+                    return math.inf
+                worst = max(worst, rise, 1.0 / rise)
+        return worst
 
     def _fit(self, x0, arrays, keep, exact, max_iter=100):
         """(chi2, x, H'H, normalised residuals) of the compiled LM from x0, or None."""

@@ -11,7 +11,8 @@ Per FOA (`FoaTracker.add_foa`):
 - with a track: every hypothesis (mode) is predicted, updated with the depth reports and the
   FOA, and re-weighted by the FOA's likelihood. While the track is still initialising the
   batch fit is redone on the growing batch (up to `init_max_measurements`), which handles the
-  nonlinearity better than the filter's recursion. Modes are pruned when far behind; the
+  nonlinearity better than the filter's recursion; it hands over to the filter only a fit
+  whose chi-square is quadratic around it (its Gaussian describes it). Modes are pruned when far behind; the
   ambiguity is resolved when the dominant mode leads by `resolve_log_ratio`, and the runner-up
   is still tested for `runner_up_probation` FOAs (a later reversal stays possible);
 - gating with widening and re-initialisation after runs of rejections; a consistency monitor
@@ -560,7 +561,8 @@ class FoaTracker:
         growing batch (a moving-horizon estimate, robust to the nonlinearity the filter's
         recursion would meet with a broad covariance): locally from the current modes, and
         globally every `init_retry_every` FOAs. The batch phase ends when the track is
-        precise and unambiguous, or the batch is full; the filter takes over from there."""
+        precise, unambiguous and its fit Gaussian (FoaInitiator.nonlinearity within
+        init_max_nonlinearity), or the batch is full; the filter takes over from there."""
         cfg = self.config
         self._enter_window(obs)
         state = self.state
@@ -587,7 +589,19 @@ class FoaTracker:
             self.counters["ambiguity_resolved"] += 1
         resolved_for = state.resolved_for + 1 if resolved and state.resolved_for >= 0 else (0 if resolved else -1)
         std = math.sqrt(max(hyps[0].P[0, 0], hyps[0].P[1, 1]))
-        done = len(self._batch) >= cfg.init_max_measurements or (std <= cfg.tracking_max_position_std and resolved)
+        full = len(self._batch) >= cfg.init_max_measurements
+        done = full or (std <= cfg.tracking_max_position_std and resolved)
+        curved = ""
+        if done and not full and cfg.init_max_nonlinearity > 1.0:
+            # Precise by its linearised covariance, but is the fit Gaussian? A short batch's
+            # chi-square can be a curved valley whose linearisation is far narrower than the
+            # error (a fit 39 m off with an 8.6 m std): the batch goes on until it is.
+            departure = self.initiator.nonlinearity(hyps[0].x, self._batch, self.depths)
+            if departure > cfg.init_max_nonlinearity:
+                done = False
+                self.counters["init_batch_not_gaussian"] += 1
+                curved = (f"initialising: the batch fit is not Gaussian yet (chi-square {departure:.3g} x its "
+                          "quadratic at 2 sigma)")
         if done:
             self.counters["init_batch_done"] += 1
             if resolved:
@@ -599,7 +613,7 @@ class FoaTracker:
         reason = "" if accepted else "batch fit failed: modes predicted"
         if not reason and len(hyps) > 1 and not resolved:
             reason = f"ambiguous: {len(hyps)} hypotheses"
-        return self._estimate(obs.time, float("nan"), accepted, 0, reason)
+        return self._estimate(obs.time, float("nan"), accepted, 0, reason or curved, initialising=bool(curved))
 
     def _restart(self, seed_pool):
         """Drop the track; the next FOAs (after seed_pool, the recent ones) re-initialise it."""
@@ -641,7 +655,9 @@ class FoaTracker:
                         reason, np.full(STATE_DIM, -1.0), len(self.window), 0, float("nan"), False, 0, 0.0,
                         self.track_id)
 
-    def _estimate(self, time, nis, accepted, used_depth, reason) -> Estimate:
+    def _estimate(self, time, nis, accepted, used_depth, reason, initialising=False) -> Estimate:
+        """initialising: the status is INITIALIZING whatever the std (the batch fit's
+        covariance does not describe its error yet)."""
         cfg = self.config
         state = self.state
         weights, dom, P = _mixture(state.hypotheses)
@@ -663,7 +679,7 @@ class FoaTracker:
                 self._restart(self.window[-cfg.window_size:])
                 return estimate
         crlb = self.window_crlb(dom.x)
-        if std > cfg.tracking_max_position_std:
+        if std > cfg.tracking_max_position_std or initialising:
             status, reason = STATUS_INITIALIZING, reason or f"initialising: position std {std:.1f} m"
         elif ambiguous:
             status = STATUS_DEGRADED
