@@ -1,6 +1,7 @@
-"""`foa replay`: a bag written by a third-party writer replays into the estimator, gives the
-same estimates as publishing the same messages live, deterministically, and bad bags get a
-clear message."""
+"""`foa replay`: a bag written by a third-party writer replays into the estimator, tracks the
+truth with the defaults, gives the same estimates as publishing the same messages live and as
+FoaTracker fed the bag's inputs directly, deterministically, and bad bags get a clear
+message."""
 
 import os
 import pathlib
@@ -79,10 +80,6 @@ def test_third_party_bag_replays_and_output_reopens(bag, replayed):
     assert np.isfinite(last.position.x)
 
 
-@pytest.mark.xfail(strict=True, reason="open (found at the end of session 4, introduced with the turn-model IMM in "
-                   "70aa2da): replayed through the node, this 45-ping bag's track goes TRACKING at ping 10 on a mode "
-                   "~38 m off and converges only to 18 m by the end (the same FOAs fed to FoaTracker directly end "
-                   "1.6 m off); the cause is not found yet")
 def test_third_party_bag_replay_tracks_the_truth(bag, replayed):
     _, _, truth = bag
     folder = replayed[1]
@@ -92,6 +89,73 @@ def test_third_party_bag_replay_tracks_the_truth(bag, replayed):
     k = int(round((stamp - 0.0) / 3.0))
     err = np.linalg.norm(np.array([last.position.x, last.position.y, last.position.z]) - truth[k][:3])
     assert err < 15.0
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def _direct_estimates(path, datum):
+    """The bag's inputs fed to FoaTracker directly, without ROS and without the node's own
+    conversion and association code: fixes to enu with pymap3d, the USV state at each FOA by
+    linear interpolation between the GPS samples around its stamp (the larger covariance of
+    the two), depth reports and FOAs in stamp order. Returns [(stamp ns, Estimate)] of the
+    estimates the node publishes (those with a state)."""
+    import pymap3d
+
+    from foa_estimator import DepthObservation, EstimatorConfig, FoaObservation, FoaTracker
+
+    topics = {"/usv/gps/fix", "/usv/gps/vel", "/usv/acoustic/foa", "/usv/acoustic/depth"}
+    with AnyReader([pathlib.Path(path)], default_typestore=typestore()) as reader:
+        conns = [c for c in reader.connections if c.topic in topics]
+        messages = [(c.topic, reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages(connections=conns)]
+
+    def samples(topic, value, cov):
+        return sorted(((_stamp(m) * 1e-9, value(m), cov(m)) for t, m in messages if t == topic), key=lambda s: s[0])
+
+    fixes = samples("/usv/gps/fix", lambda m: np.array(pymap3d.geodetic2enu(m.latitude, m.longitude, m.altitude, *datum)),
+                    lambda m: np.asarray(m.position_covariance, float).reshape(3, 3))
+    vels = samples("/usv/gps/vel", lambda m: np.array([m.twist.twist.linear.x, m.twist.twist.linear.y,
+                                                       m.twist.twist.linear.z]),
+                   lambda m: np.asarray(m.twist.covariance, float).reshape(6, 6)[:3, :3])
+
+    def at(stream, t):
+        i = int(np.searchsorted([s[0] for s in stream], t))
+        (t0, a, ca), (t1, b, cb) = stream[i - 1], stream[i]
+        w = (t - t0) / (t1 - t0)
+        return (1 - w) * a + w * b, np.maximum(ca, cb)
+
+    tracker = FoaTracker(EstimatorConfig(accel_noise_variance=1e-6))   # PARAMS' override
+    out = []
+    events = sorted(((_stamp(m), t != "/usv/acoustic/depth", t, m) for t, m in messages
+                     if t in ("/usv/acoustic/foa", "/usv/acoustic/depth")), key=lambda e: e[:2])
+    for ns, _, topic, m in events:
+        if topic == "/usv/acoustic/depth":
+            tracker.add_depth(DepthObservation(ns * 1e-9, m.depth, m.depth_variance, m.sequence))
+            continue
+        t = ns * 1e-9
+        (p, p_cov), (v, v_cov) = at(fixes, t), at(vels, t)
+        estimate = tracker.add_foa(FoaObservation(t, m.frequency, m.carrier_frequency, m.frequency_variance, p, v,
+                                                  p_cov, v_cov, m.ping_sequence))
+        if estimate is not None and estimate.x is not None:
+            out.append((ns, estimate))
+    return out
+
+
+def test_replay_equals_direct_tracker(bag, replayed):
+    """The node (its parameter defaults, GPS association, depth handling) and FoaTracker with
+    EstimatorConfig's defaults run the same core on the same inputs: the same estimates."""
+    path = bag[0]
+    node = [deserialize_message(raw, AuvStateEstimate) for _, raw in _estimates_from_bag(replayed[1] / "estimates")]
+    direct = _direct_estimates(path, (36.80, -121.90, 0.0))
+    assert len(node) == len(direct) > 30
+    for msg, (ns, e) in zip(node, direct):
+        assert _stamp(msg) == ns
+        assert (msg.status, msg.num_foa_used, msg.num_depth_used, msg.hypotheses) == (e.status, e.num_foa, e.num_depth,
+                                                                                    e.hypotheses)
+        x = [msg.position.x, msg.position.y, msg.position.z, msg.velocity.x, msg.velocity.y, msg.velocity.z]
+        np.testing.assert_allclose(x, e.x, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(np.reshape(msg.covariance, (6, 6)), 0.5 * (e.P + e.P.T), rtol=1e-6, atol=1e-9)
 
 
 def test_replay_is_deterministic(bag, replayed, tmp_path):
