@@ -26,6 +26,13 @@ model hands turn model j when a turn starts is w = turn_rate_prior_means[j] +- t
 see the six states only (the FOA and depth do not depend on w); the update is carried to w
 exactly through the prior's cross-covariance (compiled.lift_update). The mode's published
 (x, P) is the six states' moment match; its turn rate sum_j mu_j w_j (0 for CV models).
+
+Two ways through one FOA, equal to rounding (tests/test_imm_compiled_cycle.py): `step`, the
+generic one, calls the track's depth and FOA updates per model (any updater); `step_compiled`
+runs the whole cycle (mixing, predictions, depth reports, the FOA update of every model, the
+lift to w, likelihoods, probabilities, moment match) as one compiled call, for an updater whose
+update is the compiled iterated (or plain) EKF kernel (Updater.kernel_args): the same kernels,
+without ~20 Python-level calls and their objects per FOA (most of an IMM cycle's cost).
 """
 
 from __future__ import annotations
@@ -37,7 +44,8 @@ import numpy as np
 from numba import njit
 
 from foa_estimator.types import GaussianHypothesis
-from foa_estimator.updaters import ACCEPTED, GATED, UNDEFINED, UpdateOutcome
+from foa_estimator.updaters import (ACCEPTED, GATED, UNDEFINED, UpdateOutcome, _depth_update,
+                                    _iterated_foa_update_row)
 from foa_model import compiled
 
 
@@ -193,6 +201,108 @@ def finish(c, log_likelihoods, any_accepted, xs, Ps):
     return mu, top + math.log(total), x, P
 
 
+# The per-model outcome codes of the compiled updaters (_iterated_foa_update): their names.
+CODES = (ACCEPTED, GATED, UNDEFINED)
+_CODE_OF = {name: k for k, name in enumerate(CODES)}
+
+
+@njit(cache=True)
+def conclude(c, codes, nis, lls, means, covs):
+    """Steps 4-5 from the models' outcomes: codes (M,) 0 accepted, 1 gated, 2 undefined; nis,
+    lls (M,) their NIS and log-likelihoods; means, covs the models' posteriors (where any model
+    is undefined: every model's after its depth reports alone). Returns (probabilities,
+    log lambda, combined mean, covariance, the mode's NIS, its code)."""
+    m = c.shape[0]
+    undefined = False
+    accepted = False
+    for j in range(m):
+        undefined |= codes[j] == 2
+        accepted |= codes[j] == 0
+    if undefined:
+        # The model is undefined at some model's prior (a degenerate geometry): no information
+        # from this FOA for any model.
+        mu, _, x, P = finish(c, np.zeros(m), False, means, covs)
+        log_lambda, nis_out, code = 0.0, np.nan, 2
+    else:
+        mu, log_lambda, x, P = finish(c, lls, accepted, means, covs)
+        if accepted:
+            # The NIS the consistency monitor sees: the most probable accepting model's after
+            # this FOA (a manoeuvre the manoeuvre model explains is not an inconsistent track).
+            best = -1
+            for j in range(m):
+                if codes[j] == 0 and (best < 0 or mu[j] > mu[best]):
+                    best = j
+            nis_out, code = nis[best], 0
+        else:
+            nis_out, code = nis[np.argmax(c)], 1
+    if m == 1:
+        x, P = means[0, :6].copy(), covs[0, :6, :6].copy()
+    return mu, log_lambda, x, P, nis_out, code
+
+
+@njit(cache=True)
+def posterior(turn_rate_noise, x7, P7, x6, P6, prior_var, means_out, covs_out, j):
+    """Model j's 7-state after an update of its six states to (x6, P6), into means_out[j],
+    covs_out[j]: carried to its w (exact: the measurements see the six) for a turn model
+    (prior (x7, P7)), w = 0 +- the prior for a CV one."""
+    if turn_rate_noise > 0.0:
+        x, P = compiled.lift_update(x7, P7, x6, P6)
+        means_out[j] = x
+        covs_out[j] = P
+    else:
+        means_out[j] = constant_velocity_state(x6, P6, prior_var, covs_out[j])
+
+
+@njit(cache=True)
+def cycle(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means, depths,
+          depth_gate, depth_floor, row, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance, gate,
+          iterations):
+    """Steps 1-5 in one call, each model's FOA update the updaters' compiled kernel
+    (_iterated_foa_update_row, its arguments after row from Updater.kernel_args); depths (K, 3)
+    the depth reports in order, [t_d - t_FOA, -depth, variance], through _depth_update.
+    Returns (model means, covariances, probabilities, log lambda, combined mean, covariance,
+    the mode's NIS, its code, the lead model's depth reports used and gated)."""
+    c, xs, Ps = mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor,
+                            prior_means)
+    m = c.shape[0]
+    lead = np.argmax(c)
+    codes = np.empty(m, dtype=np.int64)
+    nis = np.empty(m)
+    lls = np.empty(m)
+    new_means = np.empty((m, 7))
+    new_covs = np.empty((m, 7, 7))
+    depth_x = np.empty((m, 6))
+    depth_P = np.empty((m, 6, 6))
+    used = 0
+    gated = 0
+    undefined = False
+    for j in range(m):
+        x = xs[j, :6].copy()
+        P = Ps[j, :6, :6].copy()
+        for k in range(depths.shape[0]):
+            x, P, ok = _depth_update(x, P, depths[k, 0], depths[k, 1], depths[k, 2], depth_gate, depth_floor)
+            if j == lead:
+                if ok:
+                    used += 1
+                else:
+                    gated += 1
+        depth_x[j] = x
+        depth_P[j] = P
+        code, x_new, P_new, nis_j, ll = _iterated_foa_update_row(x, P, row, c0, model_delay, sound_speed_var, k_e_db,
+                                                                 beta, l0, min_variance, gate, iterations)
+        codes[j] = code
+        nis[j] = nis_j
+        lls[j] = ll
+        undefined |= code == 2
+        posterior(turn_rate_noises[j], xs[j], Ps[j], x_new, P_new, prior_var, new_means, new_covs, j)
+    if undefined:
+        for j in range(m):
+            posterior(turn_rate_noises[j], xs[j], Ps[j], depth_x[j].copy(), depth_P[j].copy(), prior_var, new_means,
+                      new_covs, j)
+    new_mu, log_lambda, x, P, nis_out, code_out = conclude(c, codes, nis, lls, new_means, new_covs)
+    return new_means, new_covs, new_mu, log_lambda, x, P, nis_out, code_out, used, gated
+
+
 def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     """(means, covariances, probabilities) of the mode's models; a mode that has none, or whose
     x or P changed since its models were combined (widened, merged, a new fit), re-seeds every
@@ -213,59 +323,56 @@ def _models_of(h: GaussianHypothesis, mot: ImmMotion):
 def _posterior(mot, j, xs, Ps, x6, P6, prior_var, means_out, covs_out):
     """Model j's 7-state after an update of its six states to (x6, P6): carried to its w
     (exact: the measurements see the six) for a turn model, w = 0 +- the prior for a CV one."""
-    if mot.turn_rate_noises[j] > 0.0:
-        means_out[j], covs_out[j] = compiled.lift_update(xs[j], Ps[j], x6, P6)
-    else:
-        means_out[j] = constant_velocity_state(x6, P6, prior_var, covs_out[j])
+    posterior(mot.turn_rate_noises[j], xs[j], Ps[j], x6, P6, prior_var, means_out, covs_out, j)
 
 
 def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_window: int, floor: float):
-    """One mode through one FOA. depth(x, P, count) -> (x, P, reports used) applies the depth
-    reports (count: whether its gated reports are counted, once per mode); update(x, P) ->
-    UpdateOutcome is the track's updater on this FOA. Returns (new mode, the mode's
-    UpdateOutcome, depth reports used)."""
+    """One mode through one FOA, any updater. depth(x, P, count) -> (x, P, reports used) applies
+    the depth reports (count: whether its gated reports are counted, once per mode);
+    update(x, P) -> UpdateOutcome is the track's updater on this FOA. Returns (new mode, the
+    mode's UpdateOutcome, depth reports used)."""
     means, covs, mu = _models_of(h, mot)
     prior_var = mot.turn_rate_prior_std ** 2
     c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, prior_var,
                             floor, mot.turn_rate_prior_means)
     m = mot.size
     lead = int(np.argmax(c))
-    outcomes, used, undefined, accepted = [], 0, False, False
+    used = 0
+    codes = np.empty(m, dtype=np.int64)
+    nis, lls = np.empty(m), np.empty(m)
     new_means, new_covs = np.empty((m, 7)), np.empty((m, 7, 7))
-    lls = np.empty(m)
-
+    depth_only = []
     for j in range(m):
         x, P, n = depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), j == lead)
         if j == lead:
             used = n
+        depth_only.append((x, P))
         o = update(x, P)
-        outcomes.append(o)
-        undefined |= o.outcome == UNDEFINED
-        accepted |= o.outcome == ACCEPTED
+        codes[j], nis[j], lls[j] = _CODE_OF[o.outcome], o.nis, o.log_likelihood
         # (an undefined or gated FOA leaves the model predicted: o.x, o.P are x, P)
         _posterior(mot, j, xs, Ps, o.x, o.P, prior_var, new_means, new_covs)
-        lls[j] = o.log_likelihood
-    if undefined:
-        # The model is undefined at some model's prior (a degenerate geometry): no information
-        # from this FOA for any model.
+    if (codes == 2).any():
         for j in range(m):
-            if outcomes[j].outcome != UNDEFINED:
-                x6, P6, _ = depth(xs[j][:6].copy(), Ps[j][:6, :6].copy(), False)
-                _posterior(mot, j, xs, Ps, x6, P6, prior_var, new_means, new_covs)
-        new_mu, log_lambda, x, P = finish(c, np.zeros(m), False, new_means, new_covs)
-        log_lambda, nis, code = 0.0, math.nan, UNDEFINED
-    else:
-        new_mu, log_lambda, x, P = finish(c, lls, accepted, new_means, new_covs)
-        if accepted:
-            # The NIS the consistency monitor sees: the most probable accepting model's after
-            # this FOA (a manoeuvre the manoeuvre model explains is not an inconsistent track).
-            best = max((j for j in range(m) if outcomes[j].accepted), key=lambda j: new_mu[j])
-            nis, code = outcomes[best].nis, ACCEPTED
-        else:
-            nis, code = outcomes[lead].nis, GATED
-    if m == 1:
-        x, P = new_means[0, :6].copy(), new_covs[0, :6, :6].copy()
-    history = (h.nis + (nis,))[-nis_window:] if code == ACCEPTED else h.nis
-    new = GaussianHypothesis(x, P, h.log_weight + log_lambda, history, new_means, new_covs, tuple(new_mu.tolist()),
-                             (x, P))
-    return new, UpdateOutcome(x, P, nis, log_lambda, code), used
+            _posterior(mot, j, xs, Ps, depth_only[j][0], depth_only[j][1], prior_var, new_means, new_covs)
+    new_mu, log_lambda, x, P, nis_out, code = conclude(c, codes, nis, lls, new_means, new_covs)
+    return _mode(h, x, P, log_lambda, nis_out, code, new_means, new_covs, new_mu, nis_window), \
+        UpdateOutcome(x, P, nis_out, log_lambda, CODES[code]), used
+
+
+def step_compiled(mot: ImmMotion, h: GaussianHypothesis, dt: float, depths, depth_gate: float, depth_floor: float,
+                  row, kernel_args, nis_window: int, floor: float):
+    """`step` as one compiled call (`cycle`) for an updater with kernel_args
+    (Updater.kernel_args); depths (K, 3): the depth reports, [t_d - t_FOA, -depth, variance];
+    row: the FOA's packed row. Returns (new mode, its UpdateOutcome, depth reports used, depth
+    reports gated) (the depth counts: the lead model's, as `step` counts them)."""
+    means, covs, mu = _models_of(h, mot)
+    new_means, new_covs, new_mu, log_lambda, x, P, nis, code, used, gated = cycle(
+        means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, mot.turn_rate_prior_std ** 2,
+        floor, mot.turn_rate_prior_means, depths, depth_gate, depth_floor, row, *kernel_args)
+    return _mode(h, x, P, log_lambda, nis, code, new_means, new_covs, new_mu, nis_window), \
+        UpdateOutcome(x, P, nis, log_lambda, CODES[code]), used, gated
+
+
+def _mode(h, x, P, log_lambda, nis, code, means, covs, mu, nis_window):
+    history = (h.nis + (nis,))[-nis_window:] if code == 0 else h.nis
+    return GaussianHypothesis(x, P, h.log_weight + log_lambda, history, means, covs, tuple(mu.tolist()), (x, P))

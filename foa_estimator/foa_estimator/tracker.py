@@ -379,6 +379,18 @@ class FoaTracker:
         cfg = self.config
         if cfg.motion_model == "imm":
             reports = self._depth_reports(state.depth_cursor, obs.time)
+            kernel_args = self.updater.kernel_args
+            if kernel_args is not None:
+                # The whole IMM cycle in one compiled call (imm.step_compiled: the same kernels
+                # as the generic step below, without its per-model Python calls).
+                rows = np.array([(d.time - obs.time, -d.depth, d.variance) for d in reports],
+                                dtype=float).reshape(len(reports), 3)
+                new, outcome, used, gated = imm.step_compiled(
+                    imm.motion(cfg), h, obs.time - state.time, rows, self.updater.depth_gate,
+                    self.updater.config.min_variance, obs.packed, kernel_args, cfg.consistency_window, cfg.min_variance)
+                if reports:
+                    self.counters["depth_gated_outlier"] += gated
+                return new, outcome, used
 
             def depth(x, P, count):
                 if not reports:

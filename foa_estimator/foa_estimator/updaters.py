@@ -10,8 +10,10 @@ all ending in the one Joseph-form scalar update (foa_model.compiled.joseph_updat
   used in N consecutive windows, so its covariance is over-confident (the NEES shows it).
 Every updater gates the newest FOA on its NIS at the prior (chi-square, 1 dof) and reports the
 NIS and the Gaussian log-likelihood it had, which the track manager weighs hypotheses by.
-The per-FOA work is one compiled call (`_iterated_foa_update`): ~30 small-matrix operations
-whose numpy overhead would otherwise be the whole cost.
+The per-FOA work is one compiled call (`_iterated_foa_update_row` on the FOA's packed row):
+~30 small-matrix operations whose numpy overhead would otherwise be the whole cost. The IMM's
+compiled cycle (foa_estimator.imm.cycle) calls the same kernel for each of its models, with the
+arguments the updater hands it (`Updater.kernel_args`).
 """
 
 from __future__ import annotations
@@ -130,6 +132,29 @@ def _iterated_foa_update(x_prior, P_prior, z, p_s, v_s, f0, c0, model_delay, giv
 
 
 @njit(cache=True)
+def gaussian_log_likelihood(nis, S, gate):
+    """log N(innovation; 0, S) of an FOA with that NIS, the NIS capped at the gate (a gated FOA
+    counts as at the gate: an outlier does not rule a hypothesis out alone)."""
+    capped = gate if gate < nis else nis       # min(nis, gate), NaN kept as NaN
+    return -0.5 * (capped + math.log(2 * math.pi * S))
+
+
+@njit(cache=True)
+def _iterated_foa_update_row(x_prior, P_prior, row, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance,
+                             gate, iterations):
+    """_iterated_foa_update of the FOA packed in row (28,) (FoaObservation.packed), at the FOA's
+    own time: (code, x, P, nis, log-likelihood) (0.0 where the model is undefined, code 2)."""
+    p_s = row[4:7].copy()
+    v_s = row[7:10].copy()
+    cov_v = row[10:19].copy().reshape((3, 3))
+    cov_p = row[19:28].copy().reshape((3, 3))
+    code, x, P, nis, S = _iterated_foa_update(x_prior, P_prior, row[1], p_s, v_s, row[2], c0, model_delay, row[3],
+                                              cov_v, cov_p, sound_speed_var, k_e_db, beta, l0, min_variance, gate,
+                                              iterations)
+    return code, x, P, nis, 0.0 if code == 2 else gaussian_log_likelihood(nis, S, gate)
+
+
+@njit(cache=True)
 def _depth_update(x, P, dtau, value, variance, gate, floor):
     """(x, P, accepted) after the depth report value = z + dtau vz (gated on its NIS)."""
     H = np.zeros(6)
@@ -159,7 +184,15 @@ class Updater:
         raise NotImplementedError
 
     def _log_likelihood(self, nis, S):
-        return -0.5 * (min(nis, self.gate) + math.log(2 * math.pi * S))
+        return gaussian_log_likelihood(nis, S, self.gate)
+
+    @property
+    def kernel_args(self):
+        """The arguments after (x, P, row) of `_iterated_foa_update_row` when this updater's FOA
+        update is that kernel and its depth update the base one (`_depth_update` with
+        depth_gate and config.min_variance), else None: the IMM then runs its models through
+        `update` and `depth_update` one by one instead of its compiled cycle."""
+        return None
 
     def depth_update(self, x, P, depth: DepthObservation, now):
         """One depth report z(t_d) = z + (t_d - now) vz: (x, P, accepted)."""
@@ -178,16 +211,20 @@ class IteratedKalmanUpdater(Updater):
     def __init__(self, model, config, iterations=None):
         super().__init__(model, config)
         self.iterations = max(1, config.iterations if iterations is None else iterations)
+        m = self.model   # (model and config are frozen: the kernel's arguments are fixed)
+        self._args = (float(m.sound_speed), bool(m.model_delay), float(m.sound_speed_std ** 2), float(m.k_e_db),
+                      float(m.path_loss_exponent), float(m.reference_distance), float(m.min_variance), self.gate,
+                      int(self.iterations))
+
+    @property
+    def kernel_args(self):
+        return self._args if type(self).depth_update is Updater.depth_update else None
 
     def update(self, x, P, obs, window, now):
-        m = self.model
-        code, x_new, P_new, nis, S = _iterated_foa_update(
-            x, P, obs.frequency, obs.usv_position, obs.usv_velocity, obs.carrier_frequency, m.sound_speed,
-            m.model_delay, obs.variance, obs.usv_velocity_cov, obs.usv_position_cov, m.sound_speed_std ** 2,
-            m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance, self.gate, self.iterations)
+        code, x_new, P_new, nis, loglik = _iterated_foa_update_row(x, P, obs.packed, *self._args)
         if code == 2:
             return UpdateOutcome(x, P, math.nan, 0.0, UNDEFINED)
-        return UpdateOutcome(x_new, P_new, nis, self._log_likelihood(nis, S), ACCEPTED if code == 0 else GATED)
+        return UpdateOutcome(x_new, P_new, nis, loglik, ACCEPTED if code == 0 else GATED)
 
 
 class ExtendedKalmanUpdater(IteratedKalmanUpdater):
