@@ -3,7 +3,10 @@ setup: a cold first compile takes about a minute, longer than the lockstep clock
 node's acknowledgement (sim_clock ack_timeout, 30 s), so without this a first `foa run` on a
 fresh machine stalls. Runs a 90 s closed loop of case 4 on the fast path (every kernel of the
 default run: the initial search and batch fit, the IMM with its turn models, the planner's
-compiled PSO); seconds once the cache is warm. Usage: python scripts/compile_kernels.py."""
+compiled PSO); seconds once the cache is warm. The run takes the IMM's compiled cycle
+(foa_estimator.imm.cycle); the generic cycle, which an updater without a compiled kernel (the
+rolling sequential EKF) takes, compiles its own two kernels (imm.conclude, imm.posterior): one
+step of it is warmed here too. Usage: python scripts/compile_kernels.py."""
 
 import os
 import time
@@ -14,12 +17,26 @@ from foa_bringup import runconfig  # noqa: E402
 from foa_bringup.graph import run_direct  # noqa: E402
 
 
+def warm_generic_imm_cycle():
+    """One mode through imm.step (the generic IMM cycle) with updates that accept unchanged."""
+    import numpy as np
+
+    from foa_estimator import EstimatorConfig, imm
+    from foa_estimator.types import GaussianHypothesis
+    from foa_estimator.updaters import ACCEPTED, UpdateOutcome
+
+    h = GaussianHypothesis(np.array([10.0, 20.0, -50.0, 1.0, 0.5, 0.0]), np.eye(6))
+    imm.step(imm.motion(EstimatorConfig(motion_model="imm")), h, 3.0, lambda x, P, count: (x, P, 0),
+             lambda x, P: UpdateOutcome(x, P, 1.0, -1.0, ACCEPTED), 10, 1e-12)
+
+
 def main():
     start = time.perf_counter()
     cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.duration=90"])
     outcome = run_direct(cfg, keep=False)
     if outcome.interrupted:
         raise SystemExit(f"compile_kernels: the warm-up run stopped after {outcome.steps_done} steps")
+    warm_generic_imm_cycle()
     print(f"numba kernels compiled and cached ({time.perf_counter() - start:.0f} s)")
 
 
