@@ -5,8 +5,8 @@ fresh machine stalls. Runs a 90 s closed loop of case 4 on the fast path (every 
 default run: the initial search and batch fit, the IMM with its turn models, the planner's
 compiled PSO); seconds once the cache is warm. The run takes the IMM's compiled cycle
 (foa_estimator.imm.cycle); the generic cycle, which an updater without a compiled kernel (the
-rolling sequential EKF) takes, compiles its own two kernels (imm.conclude, imm.posterior): one
-step of it is warmed here too. Usage: python scripts/compile_kernels.py."""
+rolling sequential EKF) takes, compiles its own two kernels (imm.conclude, imm.posterior), and
+that updater calls updaters.gaussian_log_likelihood from Python: those are warmed here too. Usage: python scripts/compile_kernels.py."""
 
 import os
 import time
@@ -18,16 +18,18 @@ from foa_bringup.graph import run_direct  # noqa: E402
 
 
 def warm_generic_imm_cycle():
-    """One mode through imm.step (the generic IMM cycle) with updates that accept unchanged."""
+    """One mode through imm.step (the generic IMM cycle) with updates that accept unchanged, and
+    the updaters' log-likelihood called from Python."""
     import numpy as np
 
     from foa_estimator import EstimatorConfig, imm
     from foa_estimator.types import GaussianHypothesis
-    from foa_estimator.updaters import ACCEPTED, UpdateOutcome
+    from foa_estimator.updaters import ACCEPTED, UpdateOutcome, gaussian_log_likelihood
 
     h = GaussianHypothesis(np.array([10.0, 20.0, -50.0, 1.0, 0.5, 0.0]), np.eye(6))
     imm.step(imm.motion(EstimatorConfig(motion_model="imm")), h, 3.0, lambda x, P, count: (x, P, 0),
              lambda x, P: UpdateOutcome(x, P, 1.0, -1.0, ACCEPTED), 10, 1e-12)
+    gaussian_log_likelihood(1.0, 2.0, 10.0)
 
 
 def main():
