@@ -33,7 +33,7 @@ from foa_common.rng import stream
 from foa_interfaces.msg import FoaMeasurement
 from usv_sim.acoustic_channel import AcousticChannel
 from usv_sim.gps import Gps
-from usv_sim.kinematics import Heave, UsvTruth
+from usv_sim.kinematics import DISTURBANCE_MODELS, Heave, UsvTruth
 
 PARAMS = (
     Param("seed", 0, "seed of every random draw of this node", "", low=0, high=2 ** 31 - 1),
@@ -47,7 +47,9 @@ PARAMS = (
     Param("min_speed", 0.0, "lowest commanded speed", "m/s", low=0.0, high=20.0),
     Param("max_turn_rate", 0.3, "turn rate limit (both directions)", "rad/s", low=0.0, high=5.0, low_exclusive=True),
     Param("command_timeout", 10.0, "sim time without a command after which the USV holds course at its speed", "s", low=0.0, high=1e6, low_exclusive=True),
-    Param("accel_noise_variance", 0.02, "USV acceleration noise variance sigma_s_a^2 (eq. 3, PSD reconstruction)", "m^2/s^4", low=0.0, high=10.0),
+    Param("accel_noise_variance", 0.02, "USV acceleration noise variance sigma_s_a^2 (eq. 3; how it acts: disturbance_model)", "m^2/s^4", low=0.0, high=10.0),
+    Param("disturbance_model", "velocity", "how sigma_s_a^2 disturbs the USV: velocity (a white-noise acceleration on the horizontal velocity within each step, the heading following the disturbed velocity, the commanded speed restored at the next step) or literal (eq. 3's diagonal added to [x, y, z, psi] at the step's end: dt^2 sigma_s_a^2 rad^2 of heading noise)", choices=DISTURBANCE_MODELS,
+          basis="calibrated against the paper's MAS/MATR of the USV commands (section 5.1) at sigma_s_a^2 = 0.01-0.03: scripts/usv_disturbance_stats.py, docs/simulator.md"),
     Param("heave_amplitude", 0.3, "wave heave amplitude on z", "m", low=0.0, high=20.0),
     Param("heave_period", 8.0, "wave heave period", "s", low=0.0, high=600.0, low_exclusive=True),
     Param("gps_rate", 1.0, "GPS fix and velocity rate", "Hz", low=0.0, high=100.0, low_exclusive=True),
@@ -89,7 +91,8 @@ class UsvSimNode(Node):
         heave_phase = float(stream(seed, "usv.heave_phase").uniform(0, 2 * np.pi))
         x0, y0, psi0 = p["start_pose"]
         self.truth = UsvTruth(x0, y0, psi0, Heave(p["heave_amplitude"], p["heave_period"], heave_phase),
-                              p["accel_noise_variance"], stream(seed, "usv.truth"), start_time=p["start_time"])
+                              p["accel_noise_variance"], stream(seed, "usv.truth"), start_time=p["start_time"],
+                              disturbance_model=p["disturbance_model"])
         self.gps = Gps(p["datum"], p["gps_horizontal_std"], p["gps_vertical_std"], p["gps_velocity_std"],
                        stream(seed, "usv.gps"))
         self.channel = AcousticChannel(p["carrier_frequency"], p["sound_speed"], p["sound_speed_std"],

@@ -1,0 +1,62 @@
+"""The calibrated USV disturbance in the closed loop: with usv_sim's defaults
+(disturbance_model velocity, sigma_s_a^2 = 0.02) the USV commands' MAS and MATR (eqs. 23-24)
+reproduce the figures docs/simulator.md documents (scripts/usv_disturbance_stats.py, 300 s
+fast-path runs, seeds 0-2), and the literal form of eq. 3 is still selectable and still turns
+the LinearFollow USV about twice as much.
+
+Tolerances: MATR within 0.008 rad/s and MAS within 0.04 m/s of the documented seed means.
+Over seeds 0-2 a cell's MATR has a seed sd of ~0.002-0.006 rad/s; the tolerance allows
+the closed loop's other parts some drift while separating the two forms (~0.05 against
+~0.10 rad/s for LinearFollow).
+"""
+
+import pathlib
+import sys
+
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "scripts"))
+from usv_disturbance_stats import one_run  # noqa: E402
+
+SEEDS = (0, 1, 2)
+DURATION = 300.0
+MATR_TOLERANCE = 0.008   # [rad/s]
+MAS_TOLERANCE = 0.04     # [m/s]
+# (case, mode, disturbance_model): (MAS [m/s], MATR [rad/s]) documented in docs/simulator.md
+DOCUMENTED = {
+    ("case1", "linear_follow", "velocity"): (None, None),
+    ("case2", "optimized", "velocity"): (None, None),
+    ("case1", "linear_follow", "literal"): (None, None),
+}
+
+
+def seed_means(case, mode, model, variance=0.02):
+    runs = [one_run((case, mode, model, variance, seed, DURATION))[1] for seed in SEEDS]
+    return sum(r["mas"] for r in runs) / len(runs), sum(r["matr"] for r in runs) / len(runs)
+
+
+def test_the_default_is_the_velocity_form():
+    from usv_sim.node import PARAMS
+
+    defaults = {p.name: p.default for p in PARAMS}
+    assert defaults["disturbance_model"] == "velocity"
+    assert defaults["accel_noise_variance"] == 0.02
+
+
+@pytest.mark.parametrize("case, mode, model", list(DOCUMENTED))
+def test_closed_loop_reproduces_the_documented_mas_and_matr(case, mode, model):
+    mas, matr = seed_means(case, mode, model)
+    documented_mas, documented_matr = DOCUMENTED[(case, mode, model)]
+    assert abs(matr - documented_matr) <= MATR_TOLERANCE, (matr, documented_matr)
+    assert abs(mas - documented_mas) <= MAS_TOLERANCE, (mas, documented_mas)
+
+
+def test_disturbance_model_takes_only_the_two_forms():
+    from foa_common.params import ParameterError
+    from usv_sim.node import PARAMS
+
+    spec = {p.name: p for p in PARAMS}["disturbance_model"]
+    for name in ("velocity", "literal"):
+        spec.check(name)
+    with pytest.raises(ParameterError):
+        spec.check("heading")
