@@ -3,6 +3,7 @@ planner on the lockstep clock in one process, without recording. Prints the fina
 error against the AUV truth.
 
 Usage (workspace sourced): python scripts/closed_loop_inprocess.py [--mode optimized] [--steps 80] [--seed 0]
+    [--disturbance-model velocity|literal]
 """
 
 import argparse
@@ -31,7 +32,7 @@ PARTICIPANTS = ["auv_sim", "usv_sim", "estimator", "planner"]
 SIM_DATUM = [36.80, -121.90, 0.0]
 
 
-def build(context, mode, steps, seed, case="case1"):
+def build(context, mode, steps, seed, case="case1", disturbance_model="velocity"):
     def params(**kw):
         return [Parameter(k, value=v) for k, v in kw.items()]
 
@@ -39,15 +40,16 @@ def build(context, mode, steps, seed, case="case1"):
         SimClockNode(context=context, parameter_overrides=params(num_steps=steps, participants=PARTICIPANTS)),
         AuvSimNode(context=context, parameter_overrides=params(seed=seed, case=case, accel_noise_variance=1e-6)),
         UsvSimNode(context=context, parameter_overrides=params(seed=seed, command_upstream="planner",
-                                                               gps_velocity_std=0.02, gps_horizontal_std=0.5)),
+                                                               gps_velocity_std=0.02, gps_horizontal_std=0.5,
+                                                               disturbance_model=disturbance_model)),
         EstimatorNode(context=context, parameter_overrides=params(lockstep=True, accel_noise_variance=1e-6,
                                                                   datum=SIM_DATUM)),
         PlannerNode(context=context, parameter_overrides=params(lockstep=True, mode=mode, seed=seed)),
     ]
 
 
-def run(context, mode, steps, seed, case="case1", timeout_s=600.0):
-    nodes = build(context, mode, steps, seed, case)
+def run(context, mode, steps, seed, case="case1", timeout_s=600.0, disturbance_model="velocity"):
+    nodes = build(context, mode, steps, seed, case, disturbance_model)
     executor = SingleThreadedExecutor(context=context)
     for node in nodes:
         executor.add_node(node)
@@ -67,11 +69,13 @@ def main():
     parser.add_argument("--steps", type=int, default=80)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--case", default="case1")
+    parser.add_argument("--disturbance-model", default="velocity", choices=("velocity", "literal"))
     args = parser.parse_args()
     context = Context()
     rclpy.init(context=context)
     try:
-        nodes, wall = run(context, args.mode, args.steps, args.seed, args.case)
+        nodes, wall = run(context, args.mode, args.steps, args.seed, args.case,
+                          disturbance_model=args.disturbance_model)
         clock, auv, usv, estimator, planner = nodes
         if clock.failed:
             print(f"failed: {clock.failed}")

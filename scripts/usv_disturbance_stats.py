@@ -10,7 +10,8 @@ with the run config foa_bringup/config/run.yaml and the case, mode, seed,
 usv_sim.disturbance_model and usv_sim.accel_noise_variance on top. MAS / MATR are
 foa_analysis.metrics' (every command of the run, the safe pattern before the first estimate
 included, as the study counts them), averaged over seeds (eqs. 23-24's mean over E runs).
-Also printed per cell: the pooled position RMSE, the runs that diverged (model.md's test),
+Also printed per cell: the pooled position RMSE, the median final position error, the runs
+that diverged (model.md's test),
 the share of steps the optimized mode spent in its approach phase, and the median horizontal
 USV-AUV separation over the run's second half (the bearing a follower steers by is noisier
 the closer it is, so MATR depends on it).
@@ -59,7 +60,7 @@ def one_run(job):
     n = min(len(usv.t), len(auv.t))
     sep = np.linalg.norm(usv.p[:n, :2] - auv.p[:n, :2], axis=1)
     return job, {"mas": m.usv_mas, "matr": m.usv_matr, "sse": m.sse_position, "count": m.estimates,
-                 "diverged": bool(m.diverged), "approach": approach,
+                 "diverged": bool(m.diverged), "approach": approach, "final": m.final_position_error,
                  "separation": float(np.median(sep[n // 2:])) if n else float("nan")}
 
 
@@ -77,6 +78,7 @@ def summarise(runs):
             "matr_sd": statistics.stdev([r["matr"] for r in runs]) if len(runs) > 1 else float("nan"),
             "rmse": (sum(r["sse"] for r in runs) / count) ** 0.5 if count else float("nan"),
             "diverged": sum(r["diverged"] for r in runs), "runs": len(runs),
+            "final": statistics.median(r["final"] for r in runs),
             "approach": statistics.fmean(r["approach"] for r in runs),
             "separation": statistics.median(r["separation"] for r in runs)}
 
@@ -102,13 +104,15 @@ def main():
     for job, r in results:
         cells.setdefault(job[:4], []).append(r)
         if args.per_run:
-            print(f"run {job}: MAS {r['mas']:.4f} MATR {r['matr']:.4f} diverged {r['diverged']}", flush=True)
+            rmse = (r["sse"] / r["count"]) ** 0.5 if r["count"] else float("nan")
+            print(f"run {job}: MAS {r['mas']:.4f} MATR {r['matr']:.4f} RMSE {rmse:.2f} final {r['final']:.1f} "
+                  f"diverged {r['diverged']}", flush=True)
     print(f"USV commands, closed loop, {args.duration:.0f} s runs, seeds {seeds}; MAS [m/s], MATR [rad/s] "
-          "(seed means), position RMSE [m] (pooled)")
+          "(seed means), position RMSE [m] (pooled), final position error [m] (median)")
     for model in models:
         for variance in variances:
             print(f"\n## disturbance_model={model}, accel_noise_variance={variance:g}")
-            print(f"{'case':6s} {'mode':14s} {'MAS':>7s} {'MATR':>7s} {'(sd)':>7s} {'RMSE':>7s} {'div':>4s} "
+            print(f"{'case':6s} {'mode':14s} {'MAS':>7s} {'MATR':>7s} {'(sd)':>7s} {'RMSE':>7s} {'final':>6s} {'div':>4s} "
                   f"{'appr':>5s} {'sep':>6s}   paper MAS / MATR")
             by_mode = {m: [] for m in modes}
             for case in cases:
@@ -116,7 +120,7 @@ def main():
                     s = summarise(cells[(case, mode, model, variance)])
                     by_mode[mode].append(s)
                     print(f"{case:6s} {mode:14s} {s['mas']:7.4f} {s['matr']:7.4f} {s['matr_sd']:7.4f} "
-                          f"{s['rmse']:7.2f} {s['diverged']:2d}/{s['runs']} {s['approach']:5.2f} "
+                          f"{s['rmse']:7.2f} {s['final']:6.1f} {s['diverged']:2d}/{s['runs']} {s['approach']:5.2f} "
                           f"{s['separation']:6.0f}   {PAPER_MAS.get(mode, '> 2.19')} / {PAPER_MATR[mode]}")
             print("all cases (mean of the case means):")
             for mode in modes:

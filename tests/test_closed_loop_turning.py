@@ -3,7 +3,12 @@ legs), fast path, shortened to 150 s, seed 0: the IMM's turn models keep the pos
 below 20 m (with the two constant-velocity models alone, the previous default, 37 m on the
 same run; the study before the turn models: 80 m over 300 s). Not diverging by model.md's
 test is not yet true (the NEES leaves its 99.9 % bound for 5 estimates in the tight turns):
-kept as a strict xfail so that the day it holds is noticed."""
+kept as a strict xfail so that the day it holds is noticed.
+
+The run keeps usv_sim's previous disturbance, `literal` (0.42 rad of heading noise per step),
+with which the 20 m was measured. With the calibrated default, `velocity`, the steadier USV
+gives the estimator less geometry and case4 reaches ~110 m (docs/simulator.md): a strict
+xfail below, so that the day the planner earns that geometry itself is noticed."""
 
 import pytest
 
@@ -12,12 +17,16 @@ from foa_bringup import runconfig
 from foa_bringup.graph import run_direct
 
 
-@pytest.fixture(scope="module")
-def case4_run():
-    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.seed=0", "run.duration=150"])
+def _case4(*overrides):
+    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.seed=0", "run.duration=150", *overrides])
     outcome = run_direct(cfg)
     assert not outcome.interrupted, f"run interrupted after {outcome.steps_done} steps"
     return metrics.run_metrics(tables.from_messages(outcome.messages), cfg["run"]["divergence_error"])
+
+
+@pytest.fixture(scope="module")
+def case4_run():
+    return _case4("usv_sim.disturbance_model=literal")
 
 
 def test_case4_position_rmse_below_20_m(case4_run):
@@ -30,3 +39,10 @@ def test_case4_position_rmse_below_20_m(case4_run):
                    "for 5 consecutive estimates (mean NEES6 ~19 over the run, band ~[5, 7])")
 def test_case4_does_not_diverge(case4_run):
     assert not case4_run.diverged, case4_run.divergence_reason
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11: with usv_sim's calibrated velocity disturbance the USV turns less "
+                   "and case4's position RMSE is ~110 m over 150 s (docs/simulator.md)")
+def test_case4_position_rmse_below_20_m_with_the_default_disturbance():
+    run = _case4()
+    assert run.rmse_position < 20.0, f"case4 position RMSE {run.rmse_position:.1f} m"

@@ -5,9 +5,11 @@ fast-path runs, seeds 0-2), and the literal form of eq. 3 is still selectable an
 the LinearFollow USV about twice as much.
 
 Tolerances: MATR within 0.008 rad/s and MAS within 0.04 m/s of the documented seed means.
-Over seeds 0-2 a cell's MATR has a seed sd of ~0.002-0.006 rad/s; the tolerance allows
-the closed loop's other parts some drift while separating the two forms (~0.05 against
-~0.10 rad/s for LinearFollow).
+The runs are seeded and reproduce the documented figures exactly on one machine; the
+tolerance (about one seed sd of a cell's MATR, 0.001-0.008 rad/s over seeds 0-2) allows the
+closed loop's other parts some drift, and still separates the velocity form from the literal
+one (0.0565 against 0.1095 rad/s for LinearFollow in case 1) and from no disturbance at all
+(0.0369).
 """
 
 import pathlib
@@ -24,9 +26,9 @@ MATR_TOLERANCE = 0.008   # [rad/s]
 MAS_TOLERANCE = 0.04     # [m/s]
 # (case, mode, disturbance_model): (MAS [m/s], MATR [rad/s]) documented in docs/simulator.md
 DOCUMENTED = {
-    ("case1", "linear_follow", "velocity"): (None, None),
-    ("case2", "optimized", "velocity"): (None, None),
-    ("case1", "linear_follow", "literal"): (None, None),
+    ("case1", "linear_follow", "velocity"): (2.2661, 0.0565),
+    ("case2", "optimized", "velocity"): (2.3106, 0.0613),
+    ("case1", "linear_follow", "literal"): (2.2425, 0.1095),
 }
 
 

@@ -27,8 +27,10 @@ turns by omega dt. The sea disturbs this motion in one of two ways (`disturbance
 
 Calibration (scripts/usv_disturbance_stats.py, docs/simulator.md): the paper reports the USV
 commands' MATR (eq. 24) at ~0.03 rad/s for LinearFollow and ~0.08 rad/s for the turning
-trajectories; the literal form gives ~0.10 rad/s for LinearFollow, the velocity form lands
-closer (figures in docs/simulator.md).
+trajectories. At sigma_s_a^2 = 0.02 (300 s closed-loop runs, mean over the five cases) the
+literal form puts every trajectory at 0.108-0.117 rad/s, its heading noise swamping what
+the trajectories do; the velocity form at 0.055-0.066 rad/s, within the paper's span
+(LinearFollow's own floor without any disturbance is ~0.04 rad/s: docs/simulator.md).
 
 In both the z entry does not accumulate: z is the wave heave A sin(2 pi t / P + phase) plus
 that step's z noise, N(0, sigma_s_a^2 dt^4/4) (a USV does not random-walk in height).
