@@ -81,6 +81,14 @@ say "workspace built"
 # The first compile of the FOA model, estimator and planner kernels takes about a minute: longer
 # than the lockstep clock waits for a node (30 s), so a first `foa run` would stall. Compile them
 # into their cache now (seconds when it is warm).
+# numba's cache of a kernel is invalidated only by a change of the kernel's own file, not of a
+# kernel it calls in another file (imm.cycle inlines the updaters' and foa_model's kernels): when
+# any installed source changed since the last compile, drop every cached kernel first.
+src_hash=$(find "$WS/install" -name '*.py' -path '*site-packages*' -print0 | sort -z | xargs -0 cat | sha256sum | awk '{print $1}')
+kernel_stamp="$WS/install/.numba_sources.sha256"
+if [ "$(cat "$kernel_stamp" 2>/dev/null)" != "$src_hash" ]; then
+  find "$WS/install" \( -name '*.nbi' -o -name '*.nbc' \) -delete
+fi
 say "compiling the numba kernels (first time: about a minute)"
 # (the environment again: on a fresh clone the install space did not exist when it was sourced)
 FOA_ENV_QUIET=1 source "$WS/env.sh"
@@ -88,5 +96,6 @@ if ! python "$ROOT/scripts/compile_kernels.py" > "$WS/log/latest_compile_kernels
   tail -n 20 "$WS/log/latest_compile_kernels.txt" >&2 || true
   die "compiling the numba kernels failed; full log: ros2_ws/log/latest_compile_kernels.txt"
 fi
+echo "$src_hash" > "$kernel_stamp"
 say "$(tail -n 1 "$WS/log/latest_compile_kernels.txt")"
 say "ready: source ros2_ws/env.sh to use it"
