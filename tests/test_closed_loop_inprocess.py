@@ -2,8 +2,8 @@
 initialises while the planner flies its safe circle, then the planner takes over, the USV gets
 one finite command per step, and the estimate tracks the truth.
 
-usv_sim runs the `literal` disturbance here, the one the 5 m bound was set with: with the
-calibrated default, `velocity`, the steadier USV gives the estimator less geometry and the
+usv_sim runs the `literal` disturbance here (its default), the one the 5 m bound was set
+with: with the calibrated form, `velocity`, the steadier USV gives the estimator less geometry and the
 final errors of seeds 1-3 are 1.4-9.2 m against 0.2-4.1 m (docs/simulator.md)."""
 
 import pathlib

@@ -5,8 +5,8 @@ same run; the study before the turn models: 80 m over 300 s). Not diverging by m
 test is not yet true (the NEES leaves its 99.9 % bound for 5 estimates in the tight turns):
 kept as a strict xfail so that the day it holds is noticed.
 
-The run keeps usv_sim's previous disturbance, `literal` (0.42 rad of heading noise per step),
-with which the 20 m was measured. With the calibrated default, `velocity`, the steadier USV
+The run pins usv_sim's default disturbance, `literal` (0.42 rad of heading noise per step),
+with which the 20 m was measured. With the calibrated form, `velocity`, the steadier USV
 gives the estimator less geometry and case4 reaches ~110 m (docs/simulator.md): a strict
 xfail below, so that the day the planner earns that geometry itself is noticed."""
 
@@ -43,6 +43,6 @@ def test_case4_does_not_diverge(case4_run):
 
 @pytest.mark.xfail(strict=True, reason="issue 11: with usv_sim's calibrated velocity disturbance the USV turns less "
                    "and case4's position RMSE is ~110 m over 150 s (docs/simulator.md)")
-def test_case4_position_rmse_below_20_m_with_the_default_disturbance():
-    run = _case4()
+def test_case4_position_rmse_below_20_m_with_the_velocity_disturbance():
+    run = _case4("usv_sim.disturbance_model=velocity")
     assert run.rmse_position < 20.0, f"case4 position RMSE {run.rmse_position:.1f} m"

@@ -145,3 +145,91 @@ def test_commands_never_exceed_the_usv_speed_limit():
     assert planner.reference_speed(np.array([0.0, 0.0, -50.0, 1.0, 0.0, 0.0])) == pytest.approx(1.15)
     with pytest.raises(ValueError):
         PlannerConfig(max_speed=0.5).validate()
+
+
+def _uncertain_estimate(x, y, std, stamp):
+    from foa_interfaces.msg import AuvStateEstimate
+
+    est = AuvStateEstimate()
+    est.status = AuvStateEstimate.STATUS_INITIALIZING
+    est.header.stamp.sec = int(stamp)
+    est.position.x, est.position.y, est.position.z = x, y, -100.0
+    est.velocity.x = 2.0
+    est.covariance = list(np.diag([std ** 2, std ** 2, 1.0, 0.25, 0.25, 0.01]).ravel())
+    return est
+
+
+@pytest.mark.parametrize("mode", ["optimized", "linear_follow", "sin_follow_2"])
+def test_safe_pattern_homes_on_an_uncertain_estimate_far_away_and_circles_near_it(mode):
+    # An estimate too uncertain to plan from (50 m std > steer_max_position_std) 800 m away
+    # still says where the AUV is: the safe pattern closes on it, at the approach speed,
+    # straight at the meeting point, until within the release range, and circles there.
+    planner = Planner(PlannerConfig(mode=mode))
+    x_hat = np.array([800.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    usv = np.array([0.0, 0.0, 0.0, math.pi / 2])           # heading north, the AUV east
+    far = planner.safe(usv, "estimate not tracking", home_on=x_hat, now=0.0, estimate_time=0.0)
+    assert far.mode == "safe_pattern" and far.reason.startswith("homing:") and planner.homing
+    assert far.speed == pytest.approx(3.0)
+    assert far.turn_rate < 0                                # turning right, towards the east
+    # Close to it (inside the release range): the slow circle, homing released.
+    near = planner.safe(np.array([790.0, 10.0, 0.0, 0.0]), "estimate not tracking", home_on=x_hat, now=0.0,
+                        estimate_time=0.0)
+    assert not planner.homing and not near.reason.startswith("homing")
+    assert (near.speed, near.turn_rate) == (PlannerConfig().safe_speed, PlannerConfig().safe_turn_rate)
+    # Between release and approach range after a release: still circling (hysteresis).
+    mid = planner.safe(np.array([800.0 - 45.0, 0.0, 0.0, 0.0]), "x", home_on=x_hat, now=0.0, estimate_time=0.0)
+    assert not mid.reason.startswith("homing")
+    # No estimate: the circle.
+    none = Planner(PlannerConfig(mode=mode)).safe(usv, "no estimate yet")
+    assert none.speed == PlannerConfig().safe_speed and not none.reason.startswith("homing")
+
+
+def test_straight_mode_never_homes():
+    planner = Planner(PlannerConfig(mode="straight"))
+    plan = planner.safe(np.zeros(4), "estimate not tracking", home_on=np.array([800.0, 0, -100, 2, 0, 0]))
+    assert not plan.reason.startswith("homing") and plan.speed == PlannerConfig().safe_speed
+
+
+def test_homing_keeps_the_usv_with_an_auv_whose_estimate_stays_uncertain():
+    # Closed on the planner alone (eq. 2 without noise): the AUV at 2 m/s, its estimate always
+    # 'initialising' with 50 m std (never steerable). Without homing the circling USV falls
+    # ~2 m/s behind; with it the separation stays within a bounded band.
+    def fly(homing):
+        planner = Planner(PlannerConfig(mode="optimized"))
+        x, s = np.array([300.0, 0.0, -100.0, 2.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.0, 0.0])
+        seps = []
+        for k in range(400):
+            plan = planner.safe(s, "estimate not tracking", home_on=x if homing else None, now=k * T0,
+                                estimate_time=k * T0)
+            s = s + np.array([plan.speed * math.cos(s[3]) * T0, plan.speed * math.sin(s[3]) * T0, 0.0,
+                              plan.turn_rate * T0])
+            x = x + np.concatenate([x[3:] * T0, np.zeros(3)])
+            seps.append(math.hypot(s[0] - x[0], s[1] - x[1]))
+        return np.array(seps)
+
+    with_homing, without = fly(True), fly(False)
+    assert with_homing[-200:].max() < RANGE + 3.0 * T0 * 3.0, with_homing[-200:].max()
+    assert without[-1] > 1500.0, without[-1]
+
+
+def test_planner_node_homes_on_an_uncertain_estimate(ros_context):
+    from foa_planner.node import PlannerNode
+
+    node = PlannerNode(context=ros_context)
+    try:
+        node._velocity = np.array([2.0, 0.0, 0.0])
+        node._fix = (10.0, np.array([0.0, 0.0, 0.0]))
+        node.estimate = _uncertain_estimate(600.0, 0.0, 50.0, 9.0)
+        node.plan()
+        assert node.last_status.mode == "safe_pattern" and node.last_status.reason.startswith("homing:")
+        assert node.last_command.linear.x == pytest.approx(3.0)
+        # Beyond homing_max_position_std (1000 m by default): the circle.
+        node.estimate = _uncertain_estimate(600.0, 0.0, 2000.0, 9.0)
+        node.plan()
+        assert not node.last_status.reason.startswith("homing")
+        # Stale (older than stale_timeout): the circle.
+        node.estimate = _uncertain_estimate(600.0, 0.0, 50.0, -20.0)
+        node.plan()
+        assert not node.last_status.reason.startswith("homing")
+    finally:
+        node.destroy_node()

@@ -1,5 +1,5 @@
-"""The calibrated USV disturbance in the closed loop: with usv_sim's defaults
-(disturbance_model velocity, sigma_s_a^2 = 0.02) the USV commands' MAS and MATR (eqs. 23-24)
+"""The calibrated USV disturbance in the closed loop: with disturbance_model velocity and
+sigma_s_a^2 = 0.02 (the default stays literal: docs/simulator.md) the USV commands' MAS and MATR (eqs. 23-24)
 reproduce the figures docs/simulator.md documents (scripts/usv_disturbance_stats.py, 300 s
 fast-path runs, seeds 0-2), and the literal form of eq. 3 is still selectable and still turns
 the LinearFollow USV about twice as much.
@@ -37,11 +37,13 @@ def seed_means(case, mode, model, variance=0.02):
     return sum(r["mas"] for r in runs) / len(runs), sum(r["matr"] for r in runs) / len(runs)
 
 
-def test_the_default_is_the_velocity_form():
+def test_the_default_is_the_literal_form():
+    # docs/simulator.md: velocity is calibrated closer to the paper's MATR, but the estimate
+    # diverges far more often with it; literal stays the default until that is fixed.
     from usv_sim.node import PARAMS
 
     defaults = {p.name: p.default for p in PARAMS}
-    assert defaults["disturbance_model"] == "velocity"
+    assert defaults["disturbance_model"] == "literal"
     assert defaults["accel_noise_variance"] == 0.02
 
 

@@ -35,6 +35,10 @@ planner:
     # (measured), close enough to stay with the AUV, while the safe circle at 1.5 m/s loses 0.5
     # m/s to a 2 m/s AUV
     steer_max_position_std: 25.0  # an estimate that is not tracking (initialising or degraded) is still steered by when its horizontal position std is below this (0: tracking estimates only) [m] (>= 0, <= 1000000)
+    # basis: an estimate of hundreds of m std still gives the direction to an AUV kilometres away;
+    # the circling USV instead fell 1.5 km behind a case-4 AUV in 25 min
+    # (benchmarks/bench_long_run.py)
+    homing_max_position_std: 1000.0  # the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, or lost carrying its last good estimate; not stale) whose horizontal position std is below this, while the USV is farther than approach_range from it (0: never; every mode but straight) [m] (>= 0, <= 10000000)
     stale_timeout: 10.0  # an estimate older than this (vs. the newest GPS fix) is stale [s] (> 0, <= 1000000)
     carrier_frequency: 10000.0  # ping carrier f0 in the FIM [Hz] (> 0, <= 1000000)
     # basis: the estimator's sound_speed

@@ -15,7 +15,12 @@ Pure numpy plus the compiled cost, no rclpy (planner_node wraps it). Modes:
 - `sin_follow_1..3`: steer at a point offset from the AUV across its track by
   A sin(2 pi t / period) (the three (A, period) pairs in config; _1 turns most often);
 - `safe_pattern` (not selectable, used when the estimate is missing, NaN, not tracking, or
-  stale): a slow circle, whose changing geometry helps the estimator initialise.
+  stale): a slow circle, whose changing geometry helps the estimator initialise. Homing (ours,
+  part of the safe pattern, every mode but `straight`): an estimate too uncertain to plan from
+  is still the direction to the AUV; while the USV is farther than `approach_range` from it, it
+  closes on it as in the approach phase (until within `approach_release_range`) instead of
+  circling while the AUV leaves (a 2 m/s AUV opens 1 km in ten minutes on a circling USV, and
+  the estimate's std, growing with the range, never comes back under the steering bound).
 
 The AUV is predicted on a coordinated turn at the estimate's turn rate (prediction.py), from
 the estimate's own time to the planning time and over the horizon.
@@ -109,18 +114,41 @@ class Planner:
         self._previous: Optional[np.ndarray] = None
         self._in_force: Optional[tuple] = None     # the last command issued (speed, turn rate)
         self.approaching = False                   # the approach phase is engaged
+        self.homing = False                        # the safe pattern is homing on an uncertain estimate
 
     def reference_speed(self, x_hat) -> float:
         cfg = self.config
         return min(max(cfg.speed_factor * math.hypot(x_hat[3], x_hat[4]), cfg.min_reference_speed), cfg.max_speed)
 
-    def safe(self, usv_state, reason: str) -> Plan:
+    def safe(self, usv_state, reason: str, home_on=None, turn_rate: float = 0.0, now: Optional[float] = None,
+             estimate_time: Optional[float] = None) -> Plan:
+        """The safe pattern: a slow circle; with home_on (an estimate [x y z vx vy vz] too
+        uncertain to plan from, at estimate_time) and a following mode, homing on it while the
+        USV is farther than approach_range (hysteresis down to approach_release_range)."""
         self._previous = None
         cfg = self.config
-        self._in_force = (cfg.safe_speed, cfg.safe_turn_rate)
-        inputs = np.tile([cfg.safe_speed, cfg.safe_turn_rate], (cfg.cost.horizon + 1, 1))
-        path = predict_usv(np.asarray(usv_state, dtype=float), inputs, cfg.cost.step_period)[:, :3]
-        return Plan(cfg.safe_speed, cfg.safe_turn_rate, SAFE, reason, inputs=inputs, path=path)
+        usv_state = np.asarray(usv_state, dtype=float)
+        speed, turn = cfg.safe_speed, cfg.safe_turn_rate
+        x_hat = None if home_on is None or cfg.mode == "straight" else np.asarray(home_on, dtype=float)
+        if x_hat is not None and np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state)):
+            turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
+            if estimate_time is not None and now is not None and estimate_time != now:
+                x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
+            separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
+            limit = cfg.approach_release_range if self.homing else cfg.approach_range
+            self.homing = separation > limit
+            if self.homing:
+                speed = min(max(cfg.approach_speed, self.reference_speed(x_hat)), cfg.max_speed)
+                speed, turn = (float(v) for v in self._approach_input(x_hat, usv_state, speed, turn_rate))
+                reason = (f"homing: USV {separation:.0f} m from an estimate too uncertain to plan from "
+                          f"(engages beyond {cfg.approach_range:g} m, releases within "
+                          f"{cfg.approach_release_range:g} m); {reason}")
+        else:
+            self.homing = False
+        self._in_force = (speed, turn)
+        inputs = np.tile([speed, turn], (cfg.cost.horizon + 1, 1))
+        path = predict_usv(usv_state, inputs, cfg.cost.step_period)[:, :3]
+        return Plan(speed, turn, SAFE, reason, inputs=inputs, path=path)
 
     def _ahead(self, x_hat, covariance, usv_state, past_positions, past_velocities, usv_velocity, now, turn_rate):
         """The problem one step on: the USV moved by the command in force, the AUV estimate
@@ -153,6 +181,7 @@ class Planner:
         if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
             return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
         cfg = self.config
+        self.homing = False
         turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
         reason = ""
         cost_cfg = cfg.cost

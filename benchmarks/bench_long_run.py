@@ -1,0 +1,95 @@
+"""Long closed-loop runs (issue 11, item 0): does the USV stay with the AUV for hours, and does
+the estimate stay consistent?
+
+    python benchmarks/bench_long_run.py [--duration 7200] [--cases case1,...,case5]
+        [--modes optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3]
+        [--seeds 100,101,102,103] [--workers 2] [-p SECTION.NAME=VALUE ...]
+
+Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes and
+recorder on a DirectBus) with the run config foa_bringup/config/run.yaml, the case, mode and
+seed on top. Per run it prints the position RMSE over the whole run and over the last hour, the
+final error, whether it diverged (foa_analysis.metrics.diverged: non-finite, NEES6 above its
+99.9 % bound for 5 consecutive estimates, or a final error above run.divergence_error) and why,
+and the median horizontal USV-AUV separation (truths) over the last hour (or the last half of a
+shorter run). Then per case and mode the count diverged and the separation range, and the total
+(issue target: 0 diverged of 5 cases x 5 following modes x 4 seeds at 2 h). The default seeds
+(100-103) are not seeds any default was tuned on (the study runs seeds 0..E-1).
+"""
+
+import argparse
+import multiprocessing
+import os
+import statistics
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+import numpy as np  # noqa: E402
+
+from foa_analysis import metrics, tables  # noqa: E402
+from foa_bringup import runconfig  # noqa: E402
+from foa_bringup.graph import run_direct  # noqa: E402
+
+FOLLOWING_MODES = "optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3"
+
+
+def one_run(job):
+    case, mode, seed, duration, overrides = job
+    cfg = runconfig.apply_overrides(runconfig.load(), [f"run.case={case}", f"run.mode={mode}", f"run.seed={seed}",
+                                                       f"run.duration={duration}", *overrides])
+    outcome = run_direct(cfg)
+    t = tables.from_messages(outcome.messages)
+    m = metrics.run_metrics(t, cfg["run"]["divergence_error"])
+    auv, usv, est = t.auv_truth, t.usv_truth, t.estimates
+    tail_start = max(duration - 3600.0, duration / 2)
+    usv_p = np.stack([np.interp(auv.t, usv.t, usv.p[:, i]) for i in range(2)], axis=1)
+    separation = np.linalg.norm(usv_p - auv.p[:, :2], axis=1)
+    tail = auv.t >= tail_start
+    rmse_tail = float("nan")
+    if len(est.t):
+        true_p, _ = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
+        late = est.t >= tail_start
+        if late.any():
+            rmse_tail = float(np.sqrt(np.mean(np.sum((est.p[late] - true_p[late]) ** 2, axis=1))))
+    return dict(case=case, mode=mode, seed=seed, rmse=m.rmse_position, rmse_tail=rmse_tail,
+                final=m.final_position_error, diverged=bool(m.diverged), why=m.divergence_reason,
+                separation=float(np.median(separation[tail])), max_separation=float(separation.max()),
+                estimates=m.estimates, wall=outcome.wall_time)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--duration", type=float, default=7200.0)
+    ap.add_argument("--cases", default="case1,case2,case3,case4,case5")
+    ap.add_argument("--modes", default=FOLLOWING_MODES)
+    ap.add_argument("--seeds", default="100,101,102,103")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("-p", "--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
+    args = ap.parse_args()
+    if args.duration <= 0 or args.workers < 1:
+        ap.error("--duration and --workers must be positive")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    jobs = [(case, mode, seed, args.duration, args.set)
+            for case in args.cases.split(",") for mode in args.modes.split(",") for seed in seeds]
+    print(f"closed loop, {args.duration:.0f} s, seeds {seeds}, {len(jobs)} runs; separation: median horizontal "
+          f"USV-AUV distance over the last hour [m]", flush=True)
+    results = []
+    with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
+        for r in pool.imap(one_run, jobs):
+            results.append(r)
+            print(f"{r['case']} {r['mode']:13s} seed {r['seed']:4d}: RMSE {r['rmse']:8.2f} m (last hour "
+                  f"{r['rmse_tail']:8.2f})  final {r['final']:8.2f} m  separation {r['separation']:7.1f} m "
+                  f"(max {r['max_separation']:7.1f})  {'DIVERGED: ' + r['why'] if r['diverged'] else 'ok'}"
+                  f"  [{r['wall']:.0f} s wall]", flush=True)
+    print("\nper case and mode: diverged / runs, median RMSE over the last hour, separation range over seeds")
+    for case in args.cases.split(","):
+        for mode in args.modes.split(","):
+            rs = [r for r in results if r["case"] == case and r["mode"] == mode]
+            seps = [r["separation"] for r in rs]
+            print(f"{case} {mode:13s} diverged {sum(r['diverged'] for r in rs)}/{len(rs)}  RMSE(last hour) "
+                  f"{statistics.median(r['rmse_tail'] for r in rs):8.2f} m  separation {min(seps):6.1f}-"
+                  f"{max(seps):6.1f} m")
+    print(f"\ntotal diverged: {sum(r['diverged'] for r in results)}/{len(results)} (target 0)")
+
+
+if __name__ == "__main__":
+    main()
