@@ -5,6 +5,7 @@ against the single constant-velocity model.
 
     python benchmarks/bench_manoeuvre.py [--seeds 0,1] [--duration 300] [--cases case1,...]
         [--variants imm,imm_cv_pair,cv] [--mode optimized]
+        [--variant 'NAME:estimator.KEY=VALUE;...' --variants NAME] [--no-timing]
 
 Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes, no DDS
 discovery) with the run config foa_bringup/config/run.yaml, the case, the seed and the
@@ -95,7 +96,18 @@ def main():
     ap.add_argument("--cases", default="case1,case2,case3,case4,case5")
     ap.add_argument("--variants", default="imm,imm_cv_pair")
     ap.add_argument("--mode", default="optimized")
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME:SECTION.KEY=VALUE;...",
+                    help="an extra variant: a name and its -p overrides separated by ';' (add NAME to --variants)")
+    ap.add_argument("--no-timing", action="store_true", help="skip the add_foa timing")
     args = ap.parse_args()
+    for spec in args.variant:
+        name, sep, overrides = spec.partition(":")
+        if not sep or not name:
+            ap.error(f"--variant {spec!r}: expected NAME:SECTION.KEY=VALUE;...")
+        VARIANTS[name] = [o for o in overrides.split(";") if o]
+    unknown = sorted(set(args.variants.split(",")) - set(VARIANTS))
+    if unknown:
+        ap.error(f"unknown --variants {unknown}; known: {', '.join(VARIANTS)}")
     seeds = [int(s) for s in args.seeds.split(",")]
     print(f"closed loop, {args.mode}, {args.duration:.0f} s, seeds {seeds}; mean NEES6 [95% band]")
     for case in args.cases.split(","):
@@ -109,6 +121,8 @@ def main():
             turning = np.concatenate([tr for _, _, tr in runs])
             print(f"{case} {variant:12s} RMSE {rmse:7.2f} m  diverged {diverged}/{len(runs)}  "
                   f"legs {band_text(nees[~turning])}  turns {band_text(nees[turning])}", flush=True)
+    if args.no_timing:
+        return
     times = update_time()
     print(f"add_foa (filter phase, median): cv {times['cv']:.3f} ms, imm {times['imm']:.3f} ms, "
           f"ratio {times['imm'] / times['cv']:.2f} (target <= 2)")

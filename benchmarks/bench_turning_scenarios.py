@@ -91,6 +91,9 @@ def main():
     cases = scenarios(args.scenarios)
     print(f"{len(cases)} scenarios (seeds 2000-{2000 + len(cases) - 1}); per variant: 3-sigma coverage of the "
           f"filter-phase estimates (mean over scenarios, how many below 0.9), position RMSE (median, max)")
+    unknown = sorted(set(args.variants.split(",")) - set(VARIANTS))
+    if unknown:
+        ap.error(f"unknown --variants {unknown}; known: {', '.join(VARIANTS)}")
     for name in args.variants.split(","):
         start = time.perf_counter()
         config = EstimatorConfig(motion_model="imm", sound_speed_std=1.0, **VARIANTS[name])
