@@ -47,6 +47,11 @@ GEOMETRIES = {
     "f0_9kHz": ("weave_ahead", 36, {"carrier_frequency": 9000.0}),
     "f0_15kHz_northern_datum": ("circle", 37, {"carrier_frequency": 15000.0, "datum": (64.1, -21.9, 30.0)}),
     "diving_auv": ("weave", 38, {"dive_rate": 0.2, "start_depth": 40.0}),
+    # The benchmark's diving #101: the USV weaves nearly overhead (10-50 m horizontally, 60-85 m
+    # down), the horizontal state weakly observable; with the chain's prior at 55 % manoeuvring
+    # (imm_mean_sojourn 100 s for a leg) the turn models took up a 20 m handover error as a turn
+    # and held the track 100 m off with a 5 m std (22.6 x the PCRLB, coverage 0).
+    "diving_auv_overhead": ("weave", 101, {"dive_rate": 0.2, "start_depth": 40.0}),
     "deep_variance_unknown": ("circle", 39, {"start_depth": 120.0, "report_frequency_variance": False}),
 }
 
