@@ -76,11 +76,7 @@ estimator:
     # noise is unknown, the steady/manoeuvre pair covers both
     motion_model: "imm"  # motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model: steady constant velocity, a left and a right coordinated turn estimating their turn rate, a manoeuvre) (one of cv, imm)
     imm_accel_noise_variances: [1e-05, 0.0001, 0.0001, 0.01]  # imm: acceleration noise variance of each model (a steady leg, a left and a right coordinated turn, a manoeuvre) [m^2/s^4] (> 0, <= 10)
-    # basis: survey legs last minutes, a 90 deg turn 30-80 s; the start probabilities are
-    # proportional to the sojourns: 300 s for a leg holds a straight AUV manoeuvring 25 % of the
-    # time (100 s: 55 %, and a handover error on a weakly observable geometry was taken up as a
-    # turn, foreign weave #101 diving: 22.6 x the PCRLB)
-    imm_mean_sojourn: [300.0, 40.0, 40.0, 40.0]  # imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt) [s] (> 0, <= 1000000)
+    imm_mean_sojourn: [100.0, 40.0, 40.0, 40.0]  # imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt) [s] (> 0, <= 1000000)
     imm_model_names: ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre"]  # imm: name of each model (AuvStateEstimate.model_names, /diagnostics)
     imm_turn_rate_noises: [0.0, 5e-06, 5e-06, 0.0]  # imm: turn-rate random-walk variance of each model (0: a constant-velocity model; > 0: a coordinated-turn model that estimates the AUV's turn rate) [rad^2/s^3] (>= 0, <= 1)
     imm_turn_rate_prior_means: [0.0, 0.03, -0.03, 0.0]  # imm: turn rate each turn model starts a turn from (ignored for constant-velocity models; counter-clockwise positive) [rad/s] (>= -1, <= 1)

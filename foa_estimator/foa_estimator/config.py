@@ -96,15 +96,8 @@ class EstimatorConfig:
     # Mean time the AUV stays in each model [s] (a continuous-time Markov chain: over an
     # elapsed dt a model is kept with probability exp(-dt / sojourn), left to the others evenly;
     # per second of elapsed time, so the ping interval and gaps need no assumption). Survey
-    # legs last minutes, a 90 deg turn at 0.02-0.05 rad/s 30-80 s. The sojourns also set the
-    # start probabilities and the prior the chain keeps (stationary, proportional to them):
-    # with 100 s for a leg the chain held the AUV manoeuvring 55 % of the time, and on a
-    # weakly observable geometry (the USV nearly overhead a diving AUV, foreign weave #101) a
-    # 20 m handover error on a straight leg was taken up as a turn, the turn models chasing it
-    # 100 m off with a 5 m std (22.6 x the PCRLB). 300 s (5 min legs, 25 % of the time in a
-    # manoeuvre model): 0.92 x there, the turning tests unchanged
-    # (tests/test_estimator_imm.py, tests/test_estimator_foreign.py).
-    imm_mean_sojourn: Tuple[float, ...] = (300.0, 40.0, 40.0, 40.0)
+    # legs last minutes, a 90 deg turn at 0.02-0.05 rad/s 30-80 s.
+    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0, 40.0)
     # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
     # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
     # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004

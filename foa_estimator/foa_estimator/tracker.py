@@ -68,19 +68,15 @@ class TrackState:
 
 
 def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
-    """One Gaussian with the mean and covariance of the two-component mixture. Its motion
-    models (imm) are the heavier mode's, re-seeded at the merged mean (imm._models_of):
-    without them the merged mode restarted from the chain's start probabilities and turn rates
-    0, forgetting which model it was in (a merged straight track came back 55 % manoeuvring)."""
+    """One Gaussian with the mean and covariance of the two-component mixture."""
     top = max(a.log_weight, b.log_weight)
     wa, wb = math.exp(a.log_weight - top), math.exp(b.log_weight - top)
     total = wa + wb
     wa, wb = wa / total, wb / total
     x = wa * a.x + wb * b.x
     P = wa * (a.P + np.outer(a.x - x, a.x - x)) + wb * (b.P + np.outer(b.x - x, b.x - x))
-    heavier = a if a.log_weight >= b.log_weight else b
-    return GaussianHypothesis(x, 0.5 * (P + P.T), top + math.log(total), heavier.nis, heavier.model_means,
-                              heavier.model_covariances, heavier.model_probabilities)
+    nis = a.nis if a.log_weight >= b.log_weight else b.nis
+    return GaussianHypothesis(x, 0.5 * (P + P.T), top + math.log(total), nis)
 
 
 def _mixture(hypotheses):
