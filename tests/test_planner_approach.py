@@ -227,8 +227,16 @@ def test_planner_node_homes_on_an_uncertain_estimate(ros_context):
         node.estimate = _uncertain_estimate(600.0, 0.0, 2000.0, 9.0)
         node.plan()
         assert not node.last_status.reason.startswith("homing")
-        # Stale (older than stale_timeout): the circle.
+        # Stale: homed on with the std its age adds (the last good estimate of a LOST track) ...
         node.estimate = _uncertain_estimate(600.0, 0.0, 50.0, -20.0)
+        node.plan()
+        assert node.last_status.reason.startswith("homing:")
+        # ... until that predicted std (0.5 m/s velocity std x 3000 s) passes the bound.
+        node.estimate = _uncertain_estimate(600.0, 0.0, 50.0, -3000.0)
+        node.plan()
+        assert not node.last_status.reason.startswith("homing")
+        # Nearer than 3 std (50 m std, 120 m away): the bearing is not known well enough; circle.
+        node.estimate = _uncertain_estimate(120.0, 0.0, 50.0, 9.0)
         node.plan()
         assert not node.last_status.reason.startswith("homing")
     finally:

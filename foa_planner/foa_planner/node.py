@@ -31,7 +31,7 @@ from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
 from foa_common.qos import SENSOR_QOS, STATE_QOS
 from foa_interfaces.msg import AuvStateEstimate, PlannerStatus
-from foa_planner.cost import KINDS, CostConfig, usable_covariance
+from foa_planner.cost import KINDS, CostConfig, predict_covariance, usable_covariance
 from foa_planner.planner import APPROACH, MODES, Planner, PlannerConfig
 from foa_planner.pso import PsoConfig
 
@@ -60,7 +60,7 @@ PARAMS = (
     Param("command_latency_steps", 1, "steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once", "", low=0, high=1),
     Param("steer_max_position_std", 25.0, "an estimate that is not tracking (initialising or degraded) is still steered by when its horizontal position std is below this (0: tracking estimates only)", "m", low=0.0, high=1e6,
           basis="the estimator's TRACKING bound is 10 m; an estimate of 10-25 m std is 5-15 m off (measured), close enough to stay with the AUV, while the safe circle at 1.5 m/s loses 0.5 m/s to a 2 m/s AUV"),
-    Param("homing_max_position_std", 1000.0, "the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, or lost carrying its last good estimate; not stale) whose horizontal position std is below this, while the USV is farther than approach_range from it (0: never; every mode but straight)", "m", low=0.0, high=1e7,
+    Param("homing_max_position_std", 1000.0, "the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, stale, or lost carrying its last good estimate) whose horizontal position std, predicted to now, is below this, while the USV is farther than approach_range and 3 such std from it (0: never; every mode but straight)", "m", low=0.0, high=1e7,
           basis="an estimate of hundreds of m std still gives the direction to an AUV kilometres away; the circling USV instead fell 1.5 km behind a case-4 AUV in 25 min (benchmarks/bench_long_run.py)"),
     Param("stale_timeout", 10.0, "an estimate older than this (vs. the newest GPS fix) is stale", "s", low=0.0, high=1e6, low_exclusive=True),
     Param("carrier_frequency", 10000.0, "ping carrier f0 in the FIM", "Hz", low=0.0, high=1e6, low_exclusive=True),
@@ -205,20 +205,26 @@ class PlannerNode(Node):
         return ""
 
     def _homing_target(self):
-        """(state, turn rate, stamp) of an estimate the safe pattern may home on, else (None, 0, None):
-        finite, with a usable covariance whose horizontal std is within homing_max_position_std,
-        not stale."""
+        """(state, turn rate, stamp, predicted horizontal std) of an estimate the safe pattern
+        may home on, else (None, 0, None, 0): finite, with a usable covariance whose horizontal
+        std, predicted from its stamp to now (so a stale one, e.g. the last good estimate of a
+        LOST track, counts with the uncertainty its age adds), is within homing_max_position_std."""
         est, limit = self.estimate, self.params["homing_max_position_std"]
         if est is None or self._fix is None or not limit > 0:
-            return None, 0.0, None
+            return None, 0.0, None, 0.0
         x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
-        std = self._horizontal_std(est)
+        P = np.array(est.covariance, dtype=float).reshape(6, 6)
         stamp = time_to_ns(est.header.stamp) * 1e-9
-        if (not all(math.isfinite(v) for v in x_hat) or std is None or std > limit
-                or self._fix[0] - stamp > self.params["stale_timeout"]):
-            return None, 0.0, None
         turn_rate = float(getattr(est, "turn_rate", 0.0))
-        return x_hat, turn_rate if math.isfinite(turn_rate) else 0.0, stamp
+        turn_rate = turn_rate if math.isfinite(turn_rate) else 0.0
+        if not all(math.isfinite(v) for v in x_hat) or not usable_covariance(P):
+            return None, 0.0, None, 0.0
+        age = max(self._fix[0] - stamp, 0.0)
+        P = predict_covariance(P, age, turn_rate, self.params["process_noise_variance"])
+        std = math.sqrt(max(P[0, 0], P[1, 1]))
+        if not std <= limit:
+            return None, 0.0, None, 0.0
+        return x_hat, turn_rate, stamp, std
 
     @staticmethod
     def _horizontal_std(est):
@@ -243,9 +249,9 @@ class PlannerNode(Node):
             past_p, past_v = np.array(self._past_p[-window:]), np.array(self._past_v[-window:])
         reason = self._why_unsafe()
         if reason:
-            home_on, turn_rate, stamp = self._homing_target()
+            home_on, turn_rate, stamp, std = self._homing_target()
             plan = self.planner.safe(usv_state, reason, home_on=home_on, turn_rate=turn_rate, now=self._fix[0],
-                                     estimate_time=stamp)
+                                     estimate_time=stamp, home_std=std)
         else:
             est = self.estimate
             x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]

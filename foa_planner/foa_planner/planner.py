@@ -17,8 +17,9 @@ Pure numpy plus the compiled cost, no rclpy (planner_node wraps it). Modes:
 - `safe_pattern` (not selectable, used when the estimate is missing, NaN, not tracking, or
   stale): a slow circle, whose changing geometry helps the estimator initialise. Homing (ours,
   part of the safe pattern, every mode but `straight`): an estimate too uncertain to plan from
-  is still the direction to the AUV; while the USV is farther than `approach_range` from it, it
-  closes on it as in the approach phase (until within `approach_release_range`) instead of
+  is still the direction to the AUV; while the USV is farther than `approach_range` and than 3
+  std from it, it closes on it as in the approach phase (until within `approach_release_range`
+  or 2 std) instead of
   circling while the AUV leaves (a 2 m/s AUV opens 1 km in ten minutes on a circling USV, and
   the estimate's std, growing with the range, never comes back under the steering bound).
 
@@ -43,6 +44,10 @@ from foa_planner.pso import PsoConfig
 MODES = ("optimized", "straight", "linear_follow", "sin_follow_1", "sin_follow_2", "sin_follow_3")
 SAFE = "safe_pattern"
 APPROACH = "approach"
+# Homing needs the direction to the AUV, not its position: farther than 3 std the bearing of an
+# estimate is within ~20 deg of the truth's; nearer, chasing it runs after the estimate's error
+# (case 4, 300 s, seeds 0-15: position RMSE 70 m homing at any range, 42 m without homing).
+HOMING_STD_FACTOR = 3.0
 
 
 @dataclass(frozen=True)
@@ -121,10 +126,12 @@ class Planner:
         return min(max(cfg.speed_factor * math.hypot(x_hat[3], x_hat[4]), cfg.min_reference_speed), cfg.max_speed)
 
     def safe(self, usv_state, reason: str, home_on=None, turn_rate: float = 0.0, now: Optional[float] = None,
-             estimate_time: Optional[float] = None) -> Plan:
+             estimate_time: Optional[float] = None, home_std: float = 0.0) -> Plan:
         """The safe pattern: a slow circle; with home_on (an estimate [x y z vx vy vz] too
-        uncertain to plan from, at estimate_time) and a following mode, homing on it while the
-        USV is farther than approach_range (hysteresis down to approach_release_range)."""
+        uncertain to plan from, at estimate_time, horizontal position std home_std) and a
+        following mode, homing on it while the USV is farther than approach_range and than
+        HOMING_STD_FACTOR x home_std (the direction to the AUV is then known to ~20 deg);
+        released within approach_release_range, or within 2 home_std (hysteresis)."""
         self._previous = None
         cfg = self.config
         usv_state = np.asarray(usv_state, dtype=float)
@@ -135,7 +142,9 @@ class Planner:
             if estimate_time is not None and now is not None and estimate_time != now:
                 x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-            limit = cfg.approach_release_range if self.homing else cfg.approach_range
+            std = float(home_std) if math.isfinite(home_std) and home_std > 0 else 0.0
+            limit = (max(cfg.approach_release_range, (HOMING_STD_FACTOR - 1.0) * std) if self.homing
+                     else max(cfg.approach_range, HOMING_STD_FACTOR * std))
             self.homing = separation > limit
             if self.homing:
                 speed = min(max(cfg.approach_speed, self.reference_speed(x_hat)), cfg.max_speed)
