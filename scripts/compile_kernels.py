@@ -3,7 +3,7 @@ setup: a cold first compile takes about a minute, longer than the lockstep clock
 node's acknowledgement (sim_clock ack_timeout, 30 s), so without this a first `foa run` on a
 fresh machine stalls. Runs a 90 s closed loop of case 4 on the fast path (every kernel of the
 default run: the initial search and batch fit, the IMM with its turn models, the planner's
-compiled PSO); seconds once the cache is warm. The run takes the IMM's compiled cycle
+compiled PSO, also called directly: warm_planner); seconds once the cache is warm. The run takes the IMM's compiled cycle
 (foa_estimator.imm.cycle); the generic cycle, which an updater without a compiled kernel (the
 rolling sequential EKF) takes, compiles its own two kernels (imm.conclude, imm.posterior), and
 that updater calls updaters.gaussian_log_likelihood from Python: those are warmed here too. Usage: python scripts/compile_kernels.py."""
@@ -32,6 +32,27 @@ def warm_generic_imm_cycle():
     gaussian_log_likelihood(1.0, 2.0, 10.0)
 
 
+def warm_planner():
+    """The planner's compiled solve for both F1 kinds, called directly: whether the warm-up run
+    reaches the optimiser depends on when its estimate becomes steerable (with homing it may not
+    in 90 s), and a first compile inside a run stalls the lockstep (make demo did, at step 48)."""
+    import numpy as np
+
+    from foa_planner.cost import CostConfig
+    from foa_planner.planner import Planner, PlannerConfig
+    from foa_planner.pso import PsoConfig
+
+    x_hat = np.array([0.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    usv = np.array([-20.0, -20.0, 0.0, 0.0])
+    past_p = np.array([usv[:3] - (7 - i) * 6.0 * np.array([1.0, 0.0, 0.0]) for i in range(7)])
+    past_v = np.tile([2.0, 0.0, 0.0], (7, 1))
+    for kind in ("crlb", "posterior"):
+        planner = Planner(PlannerConfig(cost=CostConfig(kind=kind), pso=PsoConfig(particles=8, iterations=3)))
+        plan = planner.step(x_hat, usv, past_p, past_v, 0.0, covariance=np.diag([25.0, 25.0, 1.0, 0.04, 0.04, 0.01]))
+        if plan.evaluations == 0:
+            raise SystemExit(f"compile_kernels: the planner did not optimise ({plan.mode}: {plan.reason})")
+
+
 def main():
     start = time.perf_counter()
     cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.duration=90"])
@@ -39,6 +60,7 @@ def main():
     if outcome.interrupted:
         raise SystemExit(f"compile_kernels: the warm-up run stopped after {outcome.steps_done} steps")
     warm_generic_imm_cycle()
+    warm_planner()
     print(f"numba kernels compiled and cached ({time.perf_counter() - start:.0f} s)")
 
 

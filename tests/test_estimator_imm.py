@@ -206,3 +206,13 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
         assert math.isfinite(float(values["turn_rate_rad_s"]))
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("names, message", [
+    (("cv_steady", "turn_left", "turn_left", "cv_manoeuvre"), "distinct"),
+    (("cv_steady", "", "turn_right", "cv_manoeuvre"), "non-empty"),
+    (("cv_steady", "turn_left", "turn_right"), "one entry per model"),
+])
+def test_bad_model_name_lists_are_refused_with_a_clear_error(names, message):
+    with pytest.raises(ValueError, match=message):
+        EstimatorConfig(imm_model_names=names).validate()

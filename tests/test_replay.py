@@ -216,6 +216,25 @@ def test_bag_without_foa_topic_is_refused(tmp_path):
         replay(path, tmp_path / "out", progress=False)
 
 
+@pytest.mark.parametrize("dropped, what", [("/usv/gps/vel", "GPS velocity"), ("/usv/gps/fix", "GPS fix")])
+def test_bag_without_gps_is_refused_at_once(bag, tmp_path, dropped, what):
+    # (was: a 60 s wait for the estimator to match the player, then exit 1)
+    from rosbags.rosbag2 import Reader, Writer
+
+    path, _, _ = bag
+    out = tmp_path / "no_gps"
+    with Reader(path) as reader, Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=typestore())
+                 for c in reader.connections if c.topic != dropped}
+        for c, t, raw in reader.messages():
+            if c.id in conns:
+                writer.write(conns[c.id], t, raw)
+    start = time.monotonic()
+    with pytest.raises(ReplayError, match=f"no {what} topic {dropped}"):
+        replay(out, tmp_path / "out", PARAMS, progress=False)
+    assert time.monotonic() - start < 30.0
+
+
 def test_bag_with_no_complete_chunk_is_refused_clearly(bag, tmp_path):
     import shutil
 

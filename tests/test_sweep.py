@@ -88,3 +88,39 @@ def test_factor_plan_and_refusals():
     with pytest.raises(ValueError, match="unknown factors"):
         sweep.build_plan("factors", factors=["salinity"])
     # (`foa sweep -p run.seed=-1` and the other refusals of the command: tests/test_bad_input.py)
+
+
+def test_planner_cost_comparison_is_planned_swept_and_reported(tmp_path):
+    tasks = sweep.build_plan("planner_costs", runs=2, cases=["case1"], duration=30)
+    assert sorted((t.value, t.seed) for t in tasks) == [("crlb", 0), ("crlb", 1), ("posterior", 0), ("posterior", 1)]
+    assert all(f"planner.cost={t.value}" in t.overrides for t in tasks)
+    out = tmp_path / "costs"
+    run = subprocess.run(["foa", "sweep", "--out", str(out), "--study", "planner_costs", "--cases", "case1", "--runs",
+                          "2", "--duration", "60", "--no-progress", "--no-figures", "--workers", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert (out / "planner_costs.csv").exists()
+    page = tmp_path / "results.md"
+    report = subprocess.run(["foa", "report", str(out), "--out", str(page)], capture_output=True, text=True,
+                            timeout=120)
+    assert report.returncode == 0, report.stderr
+    text = page.read_text()
+    assert "the paper's windowed CRLB against the posterior" in text
+    row = next(line for line in text.splitlines() if line.startswith("| case1 |"))
+    assert row.count("|") == 6 and "/2 |" in row, row
+
+
+def test_report_default_out_shares_the_sweeps_figures_and_says_what_is_not_testable(tmp_path):
+    # `foa report SWEEP` writes SWEEP/results.md beside SWEEP/figures (was: SameFileError), and a
+    # claim about a trajectory the sweep did not run is "not testable", not "does not hold".
+    out = tmp_path / "sw"
+    run = subprocess.run(["foa", "sweep", "--out", str(out), "--study", "trajectories", "--cases", "case1", "--modes",
+                          "optimized", "straight", "--runs", "2", "--duration", "60", "--no-progress", "--workers", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    report = subprocess.run(["foa", "report", str(out)], capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stdout + report.stderr
+    text = (out / "results.md").read_text()
+    claim = next(line for line in text.splitlines() if "LinearFollow has the largest position RMSE" in line)
+    assert "not testable" in claim and "does not hold" not in claim, claim
+    assert (out / "figures" / "fig8_rmse.png").stat().st_size > 10_000

@@ -22,3 +22,8 @@ estimators:                 # the paper's rolling sequential EKF against the con
   mode: optimized
   cases: [case1, case2, case3, case4, case5]
   methods: [iterated_ekf, rolling_sequential_ekf]
+planner_costs:              # issue 11: the planner's F1, the paper's windowed CRLB against the posterior (docs/planner.md)
+  runs: 8
+  mode: optimized
+  cases: [case1, case2, case3, case4, case5]
+  costs: [crlb, posterior]

@@ -34,7 +34,7 @@ def add_sweep(sub) -> None:
                          description="Monte Carlo runs (seeds 0..E-1 per cell) on the fast path, in parallel, "
                                      "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
     swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
-    swp.add_argument("--study", choices=("all", "trajectories", "factors"), default="all",
+    swp.add_argument("--study", choices=("all", "trajectories", "factors", "estimators", "planner_costs"), default="all",
                      help="cases x trajectories (5.1), factor sweeps (5.2), or both")
     swp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs per cell E (default from sweep.yaml)")
     swp.add_argument("--cases", nargs="+", help="subset of cases")

@@ -58,7 +58,8 @@ def default_sweep_path() -> pathlib.Path:
 
 def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
                config=None, sweep_config=None):
-    """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', or 'all'."""
+    """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', 'planner_costs'
+    or 'all'."""
     from foa_common.params import nearest
 
     if runs is not None and runs < 1:
@@ -72,7 +73,7 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
     base = list(overrides or []) + [f"run.duration={spec['duration'] if duration is None else duration}"]
     config_path = str(config or runconfig.default_config_path())
     runconfig.apply_overrides(runconfig.load(config_path), base)    # refuse bad overrides now
-    studies = ["trajectories", "factors", "estimators"] if study == "all" else [study]
+    studies = ["trajectories", "factors", "estimators", "planner_costs"] if study == "all" else [study]
     tasks = []
 
     def add(study_name, cell, case, mode, method, factor, value, extra, n):
@@ -101,6 +102,12 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
         for case in cases or s["cases"]:
             for method in s["methods"]:
                 add("estimators", f"{case}/{method}", case, s["mode"], method, "", "", [], runs or s["runs"])
+    if "planner_costs" in studies and "planner_costs" in spec:
+        s = spec["planner_costs"]
+        for case in cases or s["cases"]:
+            for cost in s["costs"]:
+                add("planner_costs", f"{case}/cost={cost}", case, s["mode"], "iterated_ekf", "cost", cost,
+                    [f"planner.cost={cost}"], runs or s["runs"])
     if factors:
         unknown = set(factors) - set(spec["factors"]["sweeps"])
         if unknown:
@@ -310,6 +317,8 @@ def tables_of(out):
             key = (r["case"], r["mode"])
         elif r["study"] == "factors":
             key = (r["factor"], r["value"], r["case"])
+        elif r["study"] == "planner_costs":
+            key = (r["case"], r["value"])
         else:
             key = (r["case"], r["method"])
         grouped.setdefault(r["study"], {}).setdefault(key, []).append(r)
@@ -320,8 +329,10 @@ def finish(out, figures=True) -> list:
     out = pathlib.Path(out)
     tabs = tables_of(out)
     paths = []
-    heads = {"trajectories": ("case", "mode"), "factors": ("factor", "value", "case"), "estimators": ("case", "method")}
-    names = {"trajectories": "cells.csv", "factors": "factors.csv", "estimators": "estimators.csv"}
+    heads = {"trajectories": ("case", "mode"), "factors": ("factor", "value", "case"), "estimators": ("case", "method"),
+             "planner_costs": ("case", "cost")}
+    names = {"trajectories": "cells.csv", "factors": "factors.csv", "estimators": "estimators.csv",
+             "planner_costs": "planner_costs.csv"}
     for study, groups in tabs.items():
         _write_table(out / names[study], heads[study], groups)
         paths.append(out / names[study])

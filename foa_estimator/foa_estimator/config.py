@@ -125,6 +125,10 @@ class EstimatorConfig:
                 raise ValueError("imm_accel_noise_variances, imm_mean_sojourn, imm_model_names, imm_turn_rate_noises "
                                  f"and imm_turn_rate_prior_means need one entry per model (got {m}, "
                                  f"{', '.join(map(str, lengths))})")
+            names = list(self.imm_model_names)
+            if not all(isinstance(n, str) and n.strip() for n in names) or len(set(names)) != len(names):
+                # (each name keys AuvStateEstimate.model_probabilities and /diagnostics' model_probability.<name>)
+                raise ValueError(f"imm_model_names must be distinct, non-empty names, got {names}")
             if not all(math.isfinite(w) and abs(w) <= 1.0 for w in self.imm_turn_rate_prior_means):
                 raise ValueError("imm_turn_rate_prior_means must be finite, within +-1 rad/s")
             if not all(math.isfinite(q) and q >= 0 for q in self.imm_turn_rate_noises):
