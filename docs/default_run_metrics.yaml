@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087887787
-  rmse_position: 2.8687359084673223
-  rmse_velocity: 0.10190548890950549
-  final_position_error: 2.1946719159172505
-  mean_nees6: 2.7607680216426758
-  mean_nees3: 1.9126848136247923
+  rmse_position: 3.2521619401936563
+  rmse_velocity: 0.10051913349949605
+  final_position_error: 2.6230387139393243
+  mean_nees6: 2.8215751222830203
+  mean_nees3: 1.9624373536347053
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.507001893232409
-  usv_matr: 0.10966714836682012
+  usv_mas: 2.495549630033944
+  usv_matr: 0.10987745291161062
   auv_mas: 1.9993807726091426
   auv_matr: 0.00044344638844959027
   diverged: false
   divergence_reason: ''
-  sse_position: 1596.5512682307874
-  sse_velocity: 2.014637361957757
+  sse_position: 2051.8521133373683
+  sse_velocity: 1.960194662700965
 steps: 201
 sim_time: 600.0
-wall_time: 11.234988430998783
-real_time_factor: 53.404594378087886
+wall_time: 9.114223356998991
+real_time_factor: 65.83117140082464
 interrupted: false
 recording:
   recorded:
