@@ -203,6 +203,11 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         if foa_topic in missing:
             raise ReplayInputError(f"bag {bag} has no FOA topic {foa_topic} (it has: {sorted(available)}); "
                                    "remap with -r if it is there under another name")
+        for topic, cls in inputs.items():
+            want = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+            if topic in available and available[topic] != want:
+                raise ReplayInputError(f"bag {bag}: topic {topic} has type {available[topic]}, the estimator "
+                                       f"reads {want} there (remap with -r, or fix the bag)")
         # Every FOA needs the USV's position and velocity at its stamp (the FOA model's
         # nuisances): without the GPS fix or velocity stream nothing can be estimated. Depth
         # may be missing (the estimate is then only weakly determined in z).
@@ -212,11 +217,6 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
                 raise ReplayInputError(f"bag {bag} has no {what} topic {topic} (it has: {sorted(available)}); the "
                                        "estimator needs the USV's position and velocity at every FOA: remap with "
                                        "-r if it is there under another name")
-        for topic, cls in inputs.items():
-            want = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
-            if topic in available and available[topic] != want:
-                raise ReplayInputError(f"bag {bag}: topic {topic} has type {available[topic]}, the estimator "
-                                       f"reads {want} there (remap with -r, or fix the bag)")
         result.ignored_topics = tuple(sorted(set(available) - set(inputs)))
         for topic in missing:
             inputs.pop(topic)
