@@ -96,6 +96,11 @@ PARAMS = (
 )
 
 
+def _state_of(est: AuvStateEstimate) -> list:
+    """[x y z vx vy vz] of an estimate message."""
+    return [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+
+
 class PlannerNode(Node):
     def __init__(self, bus=None, **kwargs):
         """bus: a foa_common.lockstep.DirectBus to run on the fast path (no DDS), else None."""
@@ -189,7 +194,7 @@ class PlannerNode(Node):
         est = self.estimate
         if est is None:
             return "no estimate yet"
-        values = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+        values = _state_of(est)
         if not all(math.isfinite(v) for v in values):
             self.counters["estimate_nonfinite"] += 1
             return "non-finite estimate"
@@ -212,7 +217,7 @@ class PlannerNode(Node):
         est, limit = self.estimate, self.params["homing_max_position_std"]
         if est is None or self._fix is None or not limit > 0:
             return None, 0.0, None, 0.0
-        x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+        x_hat = _state_of(est)
         P = np.array(est.covariance, dtype=float).reshape(6, 6)
         stamp = time_to_ns(est.header.stamp) * 1e-9
         turn_rate = float(getattr(est, "turn_rate", 0.0))
@@ -254,7 +259,7 @@ class PlannerNode(Node):
                                      estimate_time=stamp, home_std=std)
         else:
             est = self.estimate
-            x_hat = [est.position.x, est.position.y, est.position.z, est.velocity.x, est.velocity.y, est.velocity.z]
+            x_hat = _state_of(est)
             turn_rate = float(getattr(est, "turn_rate", 0.0))
             if not math.isfinite(turn_rate):
                 self.counters["estimate_turn_rate_nonfinite"] += 1

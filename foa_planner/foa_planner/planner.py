@@ -143,15 +143,14 @@ class Planner:
                 x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
             std = float(home_std) if math.isfinite(home_std) and home_std > 0 else 0.0
-            limit = (max(cfg.approach_release_range, (HOMING_STD_FACTOR - 1.0) * std) if self.homing
-                     else max(cfg.approach_range, HOMING_STD_FACTOR * std))
-            self.homing = separation > limit
+            engage = max(cfg.approach_range, HOMING_STD_FACTOR * std)
+            release = max(cfg.approach_release_range, (HOMING_STD_FACTOR - 1.0) * std)
+            self.homing = separation > (release if self.homing else engage)
             if self.homing:
-                speed = min(max(cfg.approach_speed, self.reference_speed(x_hat)), cfg.max_speed)
+                speed = self._approach_speed(self.reference_speed(x_hat))
                 speed, turn = (float(v) for v in self._approach_input(x_hat, usv_state, speed, turn_rate))
                 reason = (f"homing: USV {separation:.0f} m from an estimate too uncertain to plan from "
-                          f"(engages beyond {cfg.approach_range:g} m, releases within "
-                          f"{cfg.approach_release_range:g} m); {reason}")
+                          f"(releases within {release:.0f} m: approach_release_range or 2 std); {reason}")
         else:
             self.homing = False
         self._in_force = (speed, turn)
@@ -220,7 +219,7 @@ class Planner:
         if cfg.mode == "optimized" and self._approach(x_hat, usv_state):
             mode = APPROACH
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-            speed = min(max(cfg.approach_speed, v_bar), cfg.max_speed)
+            speed = self._approach_speed(v_bar)
             inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
             self._previous = None
             reason = (f"approach: USV {separation:.0f} m from the AUV (engages beyond {cfg.approach_range:g} m, "
@@ -249,6 +248,12 @@ class Planner:
         self._in_force = (speed, turn)
         return Plan(speed, turn, mode, reason, float(terms.f1[0]), float(terms.f2[0]), float(terms.f3[0]),
                     float(terms.total[0]), solve_time, iterations, evaluations, inputs, path)
+
+    def _approach_speed(self, v_bar) -> float:
+        """The speed of the approach phase and of homing: approach_speed, or eq. 22's v_bar where
+        that is faster, within max_speed."""
+        cfg = self.config
+        return min(max(cfg.approach_speed, v_bar), cfg.max_speed)
 
     def _approach(self, x_hat, usv_state) -> bool:
         """Whether the approach phase is engaged this step (with hysteresis)."""
