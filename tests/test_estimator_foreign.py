@@ -48,10 +48,15 @@ GEOMETRIES = {
     "f0_15kHz_northern_datum": ("circle", 37, {"carrier_frequency": 15000.0, "datum": (64.1, -21.9, 30.0)}),
     "diving_auv": ("weave", 38, {"dive_rate": 0.2, "start_depth": 40.0}),
     # The benchmark's diving #101: the USV weaves nearly overhead (10-50 m horizontally, 60-85 m
-    # down), the horizontal state weakly observable; the IMM's turn models take up a 20 m
-    # handover error on a straight leg as a turn and hold the track 100 m off with a 5 m std
-    # (22.6 x the PCRLB, coverage 0). A strict xfail while open (IMM_GHOST_TURN).
+    # down), the horizontal state weakly observable; the IMM's turn models used to take up a
+    # 20 m handover error on a straight leg as a turn and hold the track 100 m off with a 5 m
+    # std (22.6 x the PCRLB, coverage 0): the batch check now asks a track that turned whether
+    # the data need the turn (FoaTracker._batch_check).
     "diving_auv_overhead": ("weave", 101, {"dive_rate": 0.2, "start_depth": 40.0}),
+    # The benchmark's T0_1s #105: the batch check's 40 FOAs span only 40 s; their best fit lay
+    # in a curved valley 60 m off with a 14 m std and replaced a 1.4 m-std track (8.2 x the
+    # PCRLB): only a batch with a Gaussian-looking mode may correct a track now.
+    "T0_1s_short_batch": ("weave", 105, {"ping_period": 1.0, "n_pings": 600}),
     "deep_variance_unknown": ("circle", 39, {"start_depth": 120.0, "report_frequency_variance": False}),
 }
 
@@ -154,14 +159,7 @@ def _check_geometry(rows, data):
     assert 0.1 <= nees <= chi2.ppf(0.95, 3), f"mean 3-dof NEES {nees:.2f}"
 
 
-IMM_GHOST_TURN = pytest.mark.xfail(strict=True, reason="issue 10 open: on diving #101 (USV nearly overhead) the "
-                                   "IMM's turn models take up a 20 m handover error on a straight leg as a turn and "
-                                   "hold the track ~100 m off with a 5 m std; the CV-only pair of models tracks it "
-                                   "(1.08 x); a longer leg sojourn (300 s) fixes it but breaks T0_1s #100 (38 x)")
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=IMM_GHOST_TURN) if n == "diving_auv_overhead" else n
-                                  for n in sorted(GEOMETRIES)])
+@pytest.mark.parametrize("name", sorted(GEOMETRIES))
 def test_foreign_geometry_tracked_with_defaults(name, replayed):
     data, rows, _ = replayed[("geometry", name)].result()
     _check_geometry(rows, data)
