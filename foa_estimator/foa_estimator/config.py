@@ -68,7 +68,7 @@ class EstimatorConfig:
     consistency_reinit_after: int = 20     # FOAs the monitor may stay above its band before re-initialising
     batch_check_every: int = 10            # FOAs between batch checks of the track (0: never)
     batch_check_chi2: float = 25.0         # the recent batch fits this much better than the track: corrected
-    batch_check_max_turn_rate: float = 0.005  # [rad/s] a track that turned faster within its batch is scored by its NIS, not its state moved back
+    batch_check_max_turn_rate: float = 0.005  # [rad/s] no batch check while the track has turned faster within its batch
     min_foa_spacing: float = 0.25          # FOAs closer than this fraction of the ping interval: rate-limited
     max_position_std: float = 1000.0       # [m] an estimate less certain than this is not published
     max_jump: float = 1000.0               # [m] beyond max speed x time: a jump, not published

@@ -121,7 +121,6 @@ class FoaTracker:
         self._stamps: deque = deque(maxlen=25)          # recent processed stamps (ping interval)
         self._recent: deque = deque(maxlen=self.config.init_max_measurements)  # for the batch check
         self._turning: deque = deque(maxlen=self.config.init_max_measurements)  # ... and the track's |turn rate|
-        self._recent_nis: deque = deque(maxlen=self.config.init_max_measurements)  # ... and its NIS
         self._interval_key, self._interval = None, None
         self._since_check = 0
         self._consecutive_too_old = 0
@@ -311,19 +310,11 @@ class FoaTracker:
         elif inconsistent:
             reason = reason or f"innovations above their {cfg.consistency_probability:.3g} band"
             self.counters["consistency_degraded"] += 1
-            if inconsistent_for == 1:
-                # The innovations say the covariance is too small for the error (an over-confident
-                # handover, a weakly observed direction): widen once, so the data correct the
-                # state instead of a manoeuvre model taking the error up as a turn.
-                self.counters["consistency_widened"] += 1
-                hyps = [replace(h, P=h.P * cfg.covariance_inflation) for h in hyps]
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, rejections, recent,
                                 obs.time if accepted else state.last_accepted, resolved_for, inconsistent_for,
                                 False, False)
         self._recent.append(obs)
         self._turning.append(abs(self.turn_rate()))
-        limit = cfg.init_outlier_sigma ** 2
-        self._recent_nis.append(min(nis, limit) if math.isfinite(nis) else limit)
         if not lost_reason:
             reason = self._batch_check() or reason
         if lost_reason:
@@ -341,21 +332,22 @@ class FoaTracker:
         """Every `batch_check_every` FOAs: is the track's dominant mode still one the recent
         batch admits? The batch's best constant-velocity fits (global search, seeded with the
         track too) are its modes. A filter locked on a wrong state (a confident EKF whose
-        covariance shrank faster than its error, a ghost turn) fails the check, and its modes
-        are replaced by the batch's, when all of these hold:
+        covariance shrank faster than its error) fails the check, and its modes are replaced
+        by the batch's, when all of these hold:
         - the batch scores the track much worse than its best fit: a likelihood-ratio test on
-          the same data (track chi-square - best > batch_check_chi2, the best fit within its
-          99 % chi-square point). A track that turned within the batch is not one constant
-          velocity over it, so its state moved back is no score for it: the data are asked
-          instead whether they need the turn at all (the straight fit at most at its median
-          chi-square); over a real turn a straight fit is refused or no better than typical,
-          while a ghost turn (a weakly observed error taken up by the turn models) is that;
+          the same data (track chi-square - best > batch_check_chi2), the best fit within its
+          99 % chi-square point (one constant velocity explains the batch);
         - the track's position is outside every mode of the batch (99.99 %, the two
           covariances summed): the batch's own ambiguity is no reason to disturb it;
         - at least one of the batch's modes is Gaussian-looking (FoaInitiator.nonlinearity
-          within init_max_nonlinearity, the batch phase's handover rule): a short or weak
-          batch's optimum can sit in a curved valley far narrower than its error (measured:
-          40 FOAs at T0 = 1 s replaced a 1.4 m-std track by a fit 60 m off).
+          within init_max_nonlinearity, the batch phase's handover rule): a short batch's
+          optimum can sit in a curved valley far narrower than its error (measured: 40 FOAs at
+          T0 = 1 s replaced a 1.4 m-std track by a fit 60 m off, foreign T0_1s #105).
+        No check while the track has turned within the batch: its state moved back at one
+        constant velocity is no score for it, and a straight fit (with the velocity wander it
+        allows for) explains the FOAs of a real turn with a wrong state and a good chi-square
+        (tried: scoring a turning track by its own NIS against the straight fit corrected
+        correct tracks in real 0.03-0.05 rad/s turns at T0 = 1-2 s to fits 70 m off).
         Returns a reason when it corrected."""
         cfg = self.config
         self._since_check += 1
@@ -366,33 +358,32 @@ class FoaTracker:
             # hypotheses): it cannot arbitrate against a track; wait for the full batch.
             return ""
         self._since_check = 0
+        if max(self._turning) > cfg.batch_check_max_turn_rate:
+            # Only a turn the track believes in counts: a mode's start probabilities, which
+            # favour the manoeuvre models, do not stop the check.
+            self.counters["batch_check_skipped_manoeuvre"] += 1
+            return ""
         state = self.state
         track = state.hypotheses[0]
         pool = list(self._recent)
-        turned = max(self._turning) > cfg.batch_check_max_turn_rate
-        if turned and len(self._recent_nis) < self._recent_nis.maxlen:
-            self.counters["batch_check_skipped_manoeuvre"] += 1
-            return ""
-        # A track that turned is scored by its own one-step predictions of the batch's FOAs.
-        track_chi = (float(sum(self._recent_nis)) if turned
-                     else self.initiator.batch_chi2(track.x, pool, self.depths))
+        track_chi = self.initiator.batch_chi2(track.x, pool, self.depths)
         found = self.initiator.initiate(pool, self.depths, extra_seeds=[h.x for h in state.hypotheses])
         if not found:
             self.counters["batch_check_no_fit"] += 1
             return ""
-        self.counters["batch_check_turning" if turned else "batch_check"] += 1
+        self.counters["batch_check"] += 1
         best_chi = -2.0 * found[0].log_weight
-        dof = max(len(pool) + len([d for d in self.depths if pool[0].time - 30.0 <= d.time <= pool[-1].time])
-                  - STATE_DIM, 1)
-        # (the straight fit's FOA residuals only, against a turning track's NIS)
-        compared = self.initiator.batch_chi2(found[0].x, pool, ()) if turned else best_chi
-        if track_chi - compared <= cfg.batch_check_chi2:
+        if track_chi - best_chi <= cfg.batch_check_chi2:
             return ""
-        if best_chi > chi2.ppf(0.99, dof):
+        dof = len(pool) + len([d for d in self.depths if pool[0].time - 30.0 <= d.time <= pool[-1].time]) - STATE_DIM
+        if best_chi > chi2.ppf(0.99, max(dof, 1)):
             self.counters["batch_check_not_constant_velocity"] += 1
             return ""
-        apart = min(float((h.x[:3] - track.x[:3]) @ np.linalg.solve(track.P[:3, :3] + h.P[:3, :3],
-                                                                   h.x[:3] - track.x[:3])) for h in found)
+        try:
+            apart = min(float((h.x[:3] - track.x[:3]) @ np.linalg.solve(track.P[:3, :3] + h.P[:3, :3],
+                                                                       h.x[:3] - track.x[:3])) for h in found)
+        except np.linalg.LinAlgError:
+            apart = math.inf
         if apart <= chi2.ppf(0.9999, 3):
             self.counters["batch_check_track_is_a_mode"] += 1
             return ""
@@ -401,9 +392,7 @@ class FoaTracker:
             return ""
         self.counters["batch_check_corrected"] += 1
         self.state = replace(state, hypotheses=tuple(found), resolved_for=-1, inconsistent_for=0)
-        self._recent_nis.clear()
-        what = "its NIS sum" if turned else "track chi2"
-        return f"corrected by the batch check ({what} {track_chi:.0f} vs {compared:.0f} over {len(pool)} FOAs)"
+        return f"corrected by the batch check (track chi2 {track_chi:.0f} vs {best_chi:.0f} over {len(pool)} FOAs)"
 
     def _step_hypothesis(self, h: GaussianHypothesis, obs: FoaObservation, state: TrackState):
         """One mode through one FOA: predict (constant velocity), the depth reports since the
