@@ -96,6 +96,9 @@ def test_out_of_order_inside_window_equals_in_order(run):
     assert shuffled.counters["foa_out_of_order_reprocessed"] > 0
     np.testing.assert_allclose(shuffled.state.hypotheses[0].x, in_order.state.hypotheses[0].x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(shuffled.state.hypotheses[0].P, in_order.state.hypotheses[0].P, rtol=1e-9, atol=1e-15)
+    # ... and the batch check's record of the recent FOAs holds each once, in time order (the
+    # re-processed ones were once kept twice and would have been weighed twice by the check).
+    assert [o.time for o in shuffled._recent] == [o.time for o in in_order._recent]
 
 
 def test_foa_older_than_window_dropped(run):

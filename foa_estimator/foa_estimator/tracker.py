@@ -252,6 +252,14 @@ class FoaTracker:
         del self.window[index:]
         del self.snapshots[index:]
         self._batch = [b for b in self._batch if not any(b is o for o in later)]
+        # The batch check's record of them goes too: they are processed again below (kept, they
+        # would be in its batch twice).
+        kept = [(o, w) for o, w in zip(self._recent, self._turning) if not any(o is b for b in later)]
+        self._recent.clear()
+        self._turning.clear()
+        for o, w in kept:
+            self._recent.append(o)
+            self._turning.append(w)
         result = self._process(obs)
         for o in later:
             if self.state.initialised:
