@@ -108,10 +108,13 @@ class FoaTracker:
         self.last_refusal = ""                  # why the newest refused input was refused
         self.track_id = 0
         self.last_good: Optional[Estimate] = None
+        self._depth_used_until = -math.inf   # newest depth time any track has used (kept over resets)
         self.reset()
 
     # ---- bookkeeping --------------------------------------------------------------------
     def reset(self) -> None:
+        if hasattr(self, "state"):
+            self._depth_used_until = max(self._depth_used_until, self.state.depth_cursor)
         self.state = TrackState()
         self.window: List[FoaObservation] = []          # last N processed FOAs, in time order
         self.snapshots: List[TrackState] = []           # state before each window entry
@@ -188,9 +191,20 @@ class FoaTracker:
         # Keep what any window or batch may still use; what is kept must not depend on when a
         # report arrived, only on the FOAs held.
         held = self._held_times() + [o.time for o in self._batch]
-        if held:
-            self.depths = [d for d in self.depths if d.time >= min(held) - 60.0]
-        self.depths = self.depths[-500:]
+        kept = [d for d in self.depths if d.time >= min(held) - 60.0] if held else self.depths
+        kept = kept[-500:]
+        if len(kept) < len(self.depths):
+            # A report dropped before any update used it is lost data: counted (e.g. depth stamps
+            # on an AUV clock that does not agree with the FOA stamps are never within reach).
+            self._depth_used_until = max(self._depth_used_until, self.state.depth_cursor)
+            used_until = self._depth_used_until
+            ids = {id(d) for d in kept}
+            unused = sum(1 for d in self.depths if id(d) not in ids and d.time > used_until)
+            if unused:
+                self.counters["depth_dropped_unused"] += unused
+                self.last_refusal = (f"{unused} depth report(s) dropped unused: stamped outside the FOAs' time "
+                                     "(the AUV's clock and the FOA stamps may disagree)")
+        self.depths = kept
         return True
 
     # ---- the main entry -----------------------------------------------------------------
@@ -345,12 +359,18 @@ class FoaTracker:
         - the batch scores the track much worse than its best fit: a likelihood-ratio test on
           the same data (track chi-square - best > batch_check_chi2), the best fit within its
           99 % chi-square point (one constant velocity explains the batch);
-        - the track's position is outside every mode of the batch (99.99 %, the two
-          covariances summed): the batch's own ambiguity is no reason to disturb it;
+        - the track's own covariance excludes every mode of the batch (99.99 %; a singular one
+          excludes nothing): the batch's ambiguity is no reason to disturb a track that is one
+          of its modes. (The modes' covariances are not summed in: they carry the velocity
+          wander the fits allow for, 13 m where the track knows 1.5 m, and would hide a
+          track locked 36 m off);
         - at least one of the batch's modes is Gaussian-looking (FoaInitiator.nonlinearity
-          within init_max_nonlinearity, the batch phase's handover rule): a short batch's
-          optimum can sit in a curved valley far narrower than its error (measured: 40 FOAs at
-          T0 = 1 s replaced a 1.4 m-std track by a fit 60 m off, foreign T0_1s #105).
+          within init_max_nonlinearity; init_max_nonlinearity <= 1 lifts this, as it lifts the
+          batch phase's handover rule): a short batch's optimum can sit in a curved valley far
+          narrower than its error (measured: 40 FOAs at T0 = 1 s replaced a 1.4 m-std track by
+          a fit 60 m off, foreign T0_1s #105). Known limit: with noise-free GPS (zero USV
+          velocity variance) even the right fit of an orbiting USV measures 415 and the check
+          cannot correct; with GPS noise it measures 1.4.
         No check while the track has turned within the batch: its state moved back at one
         constant velocity is no score for it, and a straight fit (with the velocity wander it
         allows for) explains the FOAs of a real turn with a wrong state and a good chi-square
@@ -388,14 +408,15 @@ class FoaTracker:
             self.counters["batch_check_not_constant_velocity"] += 1
             return ""
         try:
-            apart = min(float((h.x[:3] - track.x[:3]) @ np.linalg.solve(track.P[:3, :3] + h.P[:3, :3],
-                                                                       h.x[:3] - track.x[:3])) for h in found)
+            apart = min(float((h.x[:3] - track.x[:3]) @ np.linalg.solve(track.P[:3, :3], h.x[:3] - track.x[:3]))
+                        for h in found)
         except np.linalg.LinAlgError:
-            apart = math.inf
-        if apart <= chi2.ppf(0.9999, 3):
+            apart = math.nan
+        if not apart > chi2.ppf(0.9999, 3):
             self.counters["batch_check_track_is_a_mode"] += 1
             return ""
-        if not any(self.initiator.nonlinearity(h.x, pool, self.depths) <= cfg.init_max_nonlinearity for h in found):
+        if cfg.init_max_nonlinearity > 1.0 and not any(
+                self.initiator.nonlinearity(h.x, pool, self.depths) <= cfg.init_max_nonlinearity for h in found):
             self.counters["batch_check_not_gaussian"] += 1
             return ""
         self.counters["batch_check_corrected"] += 1

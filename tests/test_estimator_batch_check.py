@@ -1,0 +1,77 @@
+"""The track manager's batch check (FoaTracker._batch_check) corrects a confident track locked
+on a wrong state, and leaves a right one alone.
+
+White-box: a track on the project's orbit scenario (realistic FOA, GPS and depth noise) is
+moved off the truth with its own small covariance kept, as an EKF locked on a wrong state
+would be, and the check is asked at once; the same run unmoved is never corrected over 200
+pings. Known limit (strict xfail): fed on after the move, the later checks' fits are a little
+non-Gaussian (FoaInitiator.nonlinearity 2.15 > init_max_nonlinearity 2.0) and the check
+leaves the track 36 m off."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from foa_estimator import EstimatorConfig, FoaTracker
+from scenario import Scenario
+
+NOISE = dict(foa_noise=True, sound_speed_std=1.5, gps_position_std=0.5, gps_velocity_std=0.02, depth_loss=0.2)
+OFFSETS = [(-120.0, 90.0), (-30.0, 20.0), (25.0, -25.0)]
+
+
+def _feed(tracker, foas, depths, ks):
+    for k in ks:
+        for d in depths:
+            if d.sequence == foas[k].sequence:
+                tracker.add_depth(d)
+        tracker.add_foa(foas[k])
+
+
+@pytest.fixture(scope="module")
+def run():
+    return Scenario(steps=200, seed=7, usv_pattern="orbit", **NOISE).run()
+
+
+def _locked_off(run, offset, upto=120):
+    foas, depths, truth = run
+    tracker = FoaTracker(EstimatorConfig())
+    _feed(tracker, foas, depths, range(upto))
+    h = tracker.state.hypotheses[0]
+    assert np.linalg.norm(h.x[:3] - truth[upto - 1][:3]) < 5.0, "the track is not right before the move"
+    x = h.x.copy()
+    x[:2] += offset
+    tracker.state = dataclasses.replace(tracker.state, hypotheses=(dataclasses.replace(h, x=x),))
+    return tracker
+
+
+@pytest.mark.parametrize("offset", OFFSETS)
+def test_a_track_locked_off_the_truth_is_corrected(run, offset):
+    truth = run[2]
+    tracker = _locked_off(run, offset)
+    # The check's turn record says straight (the check is skipped while the track turns) and it is due now.
+    for i in range(len(tracker._turning)):
+        tracker._turning[i] = 0.0
+    tracker._since_check = tracker.config.batch_check_every - 1
+    reason = tracker._batch_check()
+    assert "corrected by the batch check" in reason, dict(tracker.counters)
+    err = np.linalg.norm(tracker.state.hypotheses[0].x[:3] - truth[119][:3])
+    assert err < 5.0, f"{err:.1f} m off after the correction"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 open: fed on after the move, the later checks' best fits measure "
+                   "nonlinearity 2.15 > init_max_nonlinearity 2.0, so the check does not correct")
+def test_a_track_locked_off_the_truth_is_corrected_as_the_foas_go_on(run):
+    foas, depths, truth = run
+    tracker = _locked_off(run, OFFSETS[1])
+    _feed(tracker, foas, depths, range(120, 160))
+    assert tracker.counters["batch_check_corrected"] >= 1, dict(tracker.counters)
+
+
+def test_a_right_track_is_not_corrected(run):
+    foas, depths, truth = run
+    tracker = FoaTracker(EstimatorConfig())
+    _feed(tracker, foas, depths, range(200))
+    assert tracker.counters["batch_check"] >= 5, dict(tracker.counters)
+    assert tracker.counters["batch_check_corrected"] == 0, dict(tracker.counters)
+    assert np.linalg.norm(tracker.state.hypotheses[0].x[:3] - truth[199][:3]) < 5.0
