@@ -97,8 +97,11 @@ def test_out_of_order_inside_window_equals_in_order(run):
     np.testing.assert_allclose(shuffled.state.hypotheses[0].x, in_order.state.hypotheses[0].x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(shuffled.state.hypotheses[0].P, in_order.state.hypotheses[0].P, rtol=1e-9, atol=1e-15)
     # ... and the batch check's record of the recent FOAs holds each once, in time order (the
-    # re-processed ones were once kept twice and would have been weighed twice by the check).
+    # re-processed ones were once kept twice and would have been weighed twice by the check),
     assert [o.time for o in shuffled._recent] == [o.time for o in in_order._recent]
+    # ... the check runs on the same schedule and the ping interval sees each stamp once.
+    assert shuffled._since_check == in_order._since_check
+    assert sorted(shuffled._stamps) == sorted(in_order._stamps)
 
 
 def test_foa_older_than_window_dropped(run):
@@ -150,3 +153,28 @@ def test_gap_grows_covariance_degrades_then_recovers():
     assert first.status == STATUS_DEGRADED and "since the last accepted FOA" in first.reason
     assert after[-1].status == STATUS_TRACKING
     assert np.linalg.norm(after[-1].x[:3] - truth[-1][:3]) < 1.0
+
+
+def test_out_of_order_over_a_long_run_gives_the_in_order_track():
+    """Neighbours swapped every 7th ping over 250 FOAs (default IMM, the batch check running):
+    the same final track, batch-check record and schedule as in order."""
+    foas, depths, _ = Scenario(steps=250, seed=8, usv_pattern="orbit", foa_noise=True, sound_speed_std=1.0,
+                               gps_position_std=0.5, gps_velocity_std=0.02, depth_loss=0.2).run()
+    order = list(range(len(foas)))
+    for k in range(10, len(order) - 1, 7):
+        order[k], order[k + 1] = order[k + 1], order[k]
+    trackers = []
+    for sequence in (range(len(foas)), order):
+        tracker = FoaTracker(EstimatorConfig())
+        for k in sequence:
+            for d in depths:
+                if d.sequence == foas[k].sequence:
+                    tracker.add_depth(d)
+            tracker.add_foa(foas[k])
+        trackers.append(tracker)
+    in_order, shuffled = trackers
+    assert shuffled.counters["foa_out_of_order_reprocessed"] > 20
+    # (The counters differ: they count the work done, a check redone after a roll-back included.)
+    assert shuffled._since_check == in_order._since_check
+    assert [o.time for o in shuffled._recent] == [o.time for o in in_order._recent]
+    np.testing.assert_allclose(shuffled.state.hypotheses[0].x, in_order.state.hypotheses[0].x, rtol=0, atol=1e-6)

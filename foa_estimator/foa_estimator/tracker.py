@@ -118,6 +118,7 @@ class FoaTracker:
         self.state = TrackState()
         self.window: List[FoaObservation] = []          # last N processed FOAs, in time order
         self.snapshots: List[TrackState] = []           # state before each window entry
+        self._side_snapshots: List[tuple] = []          # ... and the bookkeeping outside it (_side)
         self.depths: List[DepthObservation] = []        # recent depth reports, time order
         self._pool: List[FoaObservation] = []           # FOAs collected for initialisation
         self._batch: List[FoaObservation] = []          # FOAs since the track started (batch refits)
@@ -266,14 +267,11 @@ class FoaTracker:
         del self.window[index:]
         del self.snapshots[index:]
         self._batch = [b for b in self._batch if not any(b is o for o in later)]
-        # The batch check's record of them goes too: they are processed again below (kept, they
-        # would be in its batch twice).
-        kept = [(o, w) for o, w in zip(self._recent, self._turning) if not any(o is b for b in later)]
-        self._recent.clear()
-        self._turning.clear()
-        for o, w in kept:
-            self._recent.append(o)
-            self._turning.append(w)
+        # The bookkeeping outside the state goes back too (the batch check's record and schedule,
+        # the stamps of the ping interval): processed again below, the later FOAs would be in it
+        # twice and the result would depend on the order the FOAs arrived in.
+        self._restore_side(self._side_snapshots[index])
+        del self._side_snapshots[index:]
         result = self._process(obs)
         for o in later:
             if self.state.initialised:
@@ -281,13 +279,25 @@ class FoaTracker:
         return result
 
     # ---- one FOA on the track -----------------------------------------------------------
+    def _side(self) -> tuple:
+        return self._since_check, tuple(self._recent), tuple(self._turning), tuple(self._stamps)
+
+    def _restore_side(self, side: tuple) -> None:
+        self._since_check = side[0]
+        for store, items in zip((self._recent, self._turning, self._stamps), side[1:]):
+            store.clear()
+            store.extend(items)
+
     def _enter_window(self, obs: FoaObservation) -> None:
         self.snapshots.append(self.state)
+        self._side_snapshots.append(self._side())
         self.window.append(obs)
-        self._stamps.append(obs.time)
+        if obs.time not in self._stamps:     # (a seeded window's FOAs are stamped already)
+            self._stamps.append(obs.time)
         if len(self.window) > self.config.window_size:
             del self.window[0]
             del self.snapshots[0]
+            del self._side_snapshots[0]
 
     def _process(self, obs: FoaObservation) -> Optional[Estimate]:
         if self.state.batch:
@@ -610,6 +620,7 @@ class FoaTracker:
         # by the consistent methods (its information is already in the initial covariance).
         for o in pool[-cfg.window_size:]:
             self.snapshots.append(self.state)
+            self._side_snapshots.append(self._side())
             self.window.append(o)
         self.state = replace(self.state, depth_cursor=max([-math.inf] + [d.time for d in self.depths
                                                                          if d.time <= newest]))
