@@ -166,11 +166,7 @@ def test_out_of_order_over_a_long_run_gives_the_in_order_track():
     trackers = []
     for sequence in (range(len(foas)), order):
         tracker = FoaTracker(EstimatorConfig())
-        for k in sequence:
-            for d in depths:
-                if d.sequence == foas[k].sequence:
-                    tracker.add_depth(d)
-            tracker.add_foa(foas[k])
+        feed(tracker, [foas[k] for k in sequence], depths)
         trackers.append(tracker)
     in_order, shuffled = trackers
     assert shuffled.counters["foa_out_of_order_reprocessed"] > 20

@@ -14,18 +14,10 @@ import numpy as np
 import pytest
 
 from foa_estimator import EstimatorConfig, FoaTracker
-from scenario import Scenario
+from scenario import Scenario, feed
 
 NOISE = dict(foa_noise=True, sound_speed_std=1.5, gps_position_std=0.5, gps_velocity_std=0.02, depth_loss=0.2)
 OFFSETS = [(-120.0, 90.0), (-30.0, 20.0), (25.0, -25.0)]
-
-
-def _feed(tracker, foas, depths, ks):
-    for k in ks:
-        for d in depths:
-            if d.sequence == foas[k].sequence:
-                tracker.add_depth(d)
-        tracker.add_foa(foas[k])
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +28,7 @@ def run():
 def _locked_off(run, offset, upto=120):
     foas, depths, truth = run
     tracker = FoaTracker(EstimatorConfig())
-    _feed(tracker, foas, depths, range(upto))
+    feed(tracker, foas[:upto], depths)
     h = tracker.state.hypotheses[0]
     assert np.linalg.norm(h.x[:3] - truth[upto - 1][:3]) < 5.0, "the track is not right before the move"
     x = h.x.copy()
@@ -64,14 +56,14 @@ def test_a_track_locked_off_the_truth_is_corrected(run, offset):
 def test_a_track_locked_off_the_truth_is_corrected_as_the_foas_go_on(run):
     foas, depths, truth = run
     tracker = _locked_off(run, OFFSETS[1])
-    _feed(tracker, foas, depths, range(120, 160))
+    feed(tracker, foas[120:160], depths)
     assert tracker.counters["batch_check_corrected"] >= 1, dict(tracker.counters)
 
 
 def test_a_right_track_is_not_corrected(run):
     foas, depths, truth = run
     tracker = FoaTracker(EstimatorConfig())
-    _feed(tracker, foas, depths, range(200))
+    feed(tracker, foas[:200], depths)
     assert tracker.counters["batch_check"] >= 5, dict(tracker.counters)
     assert tracker.counters["batch_check_corrected"] == 0, dict(tracker.counters)
     assert np.linalg.norm(tracker.state.hypotheses[0].x[:3] - truth[199][:3]) < 5.0

@@ -198,9 +198,9 @@ class FoaTracker:
             # A report dropped before any update used it is lost data: counted (e.g. depth stamps
             # on an AUV clock that does not agree with the FOA stamps are never within reach).
             self._depth_used_until = max(self._depth_used_until, self.state.depth_cursor)
-            used_until = self._depth_used_until
-            ids = {id(d) for d in kept}
-            unused = sum(1 for d in self.depths if id(d) not in ids and d.time > used_until)
+            # (both cuts take the oldest reports of the sorted list: what went is its head)
+            dropped = self.depths[:len(self.depths) - len(kept)]
+            unused = sum(1 for d in dropped if d.time > self._depth_used_until)
             if unused:
                 self.counters["depth_dropped_unused"] += unused
                 self.last_refusal = (f"{unused} depth report(s) dropped unused: stamped outside the FOAs' time "
