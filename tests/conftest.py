@@ -16,7 +16,22 @@ INSTALL_SPACE = REPO_ROOT / "ros2_ws" / "install"
 # DDS stays on loopback, in a domain of this test run's own (bag-free tests may run beside
 # other ROS processes on the machine).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", os.environ.get("FOA_TEST_DOMAIN_ID", str(1 + os.getpid() % 100)))
+
+
+def _test_domain_id() -> int:
+    """This test process's domain: FOA_TEST_DOMAIN_ID, else ROS_DOMAIN_ID, else one from the
+    pid, chosen once by the first process (pytest-xdist's controller) and handed to its workers
+    in _FOA_TEST_BASE_DOMAIN; worker gwN takes base + N, so that two workers' graphs (a replay's
+    /clock, a simulator's ticks) never meet."""
+    base = os.environ.get("_FOA_TEST_BASE_DOMAIN") or os.environ.get("FOA_TEST_DOMAIN_ID") \
+        or os.environ.get("ROS_DOMAIN_ID") or str(1 + os.getpid() % 100)
+    os.environ["_FOA_TEST_BASE_DOMAIN"] = base
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    index = int(worker[2:]) if worker[2:].isdigit() else 0
+    return 1 + (int(base) - 1 + index) % 100
+
+
+os.environ["ROS_DOMAIN_ID"] = str(_test_domain_id())
 TEST_DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
 
 

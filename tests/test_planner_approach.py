@@ -239,5 +239,26 @@ def test_planner_node_homes_on_an_uncertain_estimate(ros_context):
         node.estimate = _uncertain_estimate(120.0, 0.0, 50.0, 9.0)
         node.plan()
         assert not node.last_status.reason.startswith("homing")
+        # ... unless it is a LOST track's last estimate: no FOA moves it any more, so the USV
+        # homes on it, dead-reckoned, whatever its std.
+        from foa_interfaces.msg import AuvStateEstimate
+        lost = _uncertain_estimate(120.0, 0.0, 50.0, 9.0)
+        lost.status = AuvStateEstimate.STATUS_LOST
+        node.estimate = lost
+        node.plan()
+        assert node.last_status.reason.startswith("homing: USV 122 m from the dead-reckoned"), node.last_status.reason  # 1 s on at 2 m/s
     finally:
         node.destroy_node()
+
+
+def test_a_dead_reckoned_estimate_is_homed_on_whatever_its_std():
+    # A lost track's last estimate predicted 10 min on: 200 m std, 300 m away. A live estimate
+    # that uncertain is not chased (within 3 std its bearing says little and chasing it runs
+    # after its error); the dead-reckoned one is, or the AUV leaves at its full speed.
+    x_hat = np.array([300.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    usv = np.array([0.0, 0.0, 0.0, 0.0])
+    live = Planner(PlannerConfig()).safe(usv, "x", home_on=x_hat, now=0.0, estimate_time=0.0, home_std=200.0)
+    lost = Planner(PlannerConfig()).safe(usv, "x", home_on=x_hat, now=0.0, estimate_time=0.0, home_std=200.0,
+                                         dead_reckoned=True)
+    assert not live.reason.startswith("homing")
+    assert lost.reason.startswith("homing") and lost.speed == pytest.approx(3.0)

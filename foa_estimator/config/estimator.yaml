@@ -21,6 +21,9 @@ estimator:
     # (benchmarks/bench_estimator.py)
     accel_noise_variance: 0.0001  # AUV acceleration noise variance the filter assumes [m^2/s^4] (> 0, <= 10)
     init_accel_noise_variance: 0.0  # AUV acceleration noise variance the initial constant-velocity fit allows for (0: accel_noise_variance) [m^2/s^4] (>= 0, <= 10)
+    # basis: a weak prior: survey AUVs turn at up to ~0.05-0.1 rad/s; a straight fit of a turning
+    # AUV lags its velocity and starts the track off (tests/test_estimator_turn_fit.py)
+    init_turn_rate_std: 0.1  # prior std of the turn rate in the initial coordinated-turn fit of a batch the AUV turned through (0: constant-velocity fits only) [rad/s] (>= 0, <= 1)
     # basis: a 3.9-sigma gate: rejects outliers, lets through 1 in 10^4 good FOAs
     gate_probability: 0.9999  # NIS gate probability (chi-square, 1 dof) (>= 0.5, <= 0.999999)
     # basis: the acoustic range of a modem-class link at 10-15 kHz; the AUV must be within it to

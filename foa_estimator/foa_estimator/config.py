@@ -58,6 +58,15 @@ class EstimatorConfig:
     # quadratic's; after 30 FOAs right and 1.02 x; the third-party bag of tests/test_replay.py
     # the same). <= 1 disables the check.
     init_max_nonlinearity: float = 2.0
+    # A batch the AUV turned through is fitted by a coordinated turn too (the 7-state
+    # [x y z vx vy vz w] of the IMM's turn models, foa_model.compiled.ct_transition), with a
+    # prior w ~ N(0, init_turn_rate_std^2) [rad/s] (0: constant velocity only). The turn fit
+    # replaces the straight one where its chi-square is lower by more than init_turn_chi2 (a
+    # likelihood-ratio test of the one extra parameter at 0.1 %): a straight fit of a turning
+    # AUV lags its velocity (case 4's 0.05 rad/s turns: handed over 6-17 m and 1 m/s off with a
+    # 7 m std, NEES6 in the hundreds). 0.1 rad/s: the rate a survey AUV turns at, at most.
+    init_turn_rate_std: float = 0.1
+    init_turn_chi2: float = 10.83
     max_hypotheses: int = 4                # modes carried at once
     resolve_log_ratio: float = 9.0         # log likelihood ratio at which the dominant mode wins
     prune_log_ratio: float = 30.0          # a mode this far behind is dropped at once
@@ -148,6 +157,9 @@ class EstimatorConfig:
         for name in ("max_hypotheses", "consistency_window", "iterations", "init_retry_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("init_turn_rate_std", "init_turn_chi2"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {getattr(self, name)}")
         if math.isnan(self.init_max_nonlinearity):
             raise ValueError("init_max_nonlinearity must be a number")
         if self.init_max_measurements < self.window_size:

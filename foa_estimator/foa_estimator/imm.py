@@ -317,6 +317,16 @@ def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     # The turn rates the models had (uncorrelated with the new six states), else 0 +- the prior.
     means[:, 6] = h.model_means[:, 6] if known else 0.0
     covs[:, 6, 6] = h.model_covariances[:, 6, 6] if known else mot.turn_rate_prior_std ** 2
+    if not known and h.turn_state is not None:
+        # A batch fitted by a coordinated turn (the initiator): the turn models start from the
+        # fit's 7 states, and the models' probabilities from their start ones weighted by the
+        # fits' likelihood ratio (turn against straight).
+        turning = mot.turn_rate_noises > 0.0
+        if turning.any() and (~turning).any():
+            means[turning], covs[turning] = h.turn_state, h.turn_covariance
+            odds = math.exp(min(h.turn_log_ratio, 50.0))
+            weights = np.where(turning, odds, 1.0) * mu
+            mu = weights / weights.sum()
     return means, covs, mu
 
 

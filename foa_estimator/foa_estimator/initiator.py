@@ -10,7 +10,12 @@ Global search, then local refinement (Stone Soup's initiator role):
 2. The best distinct grid points, and their mirror images across the USV's mean track (where
    the FOAs can be identical), refined by Levenberg-Marquardt on the FOA and depth residuals
    with each FOA's effective variance at the solution; residuals beyond `init_outlier_sigma`
-   are trimmed (a burst or a mislabelled stamp in the batch) and the fit redone.
+   are trimmed (a burst or a mislabelled stamp in the batch) and the fit redone. Each seed is
+   fitted twice: at constant velocity, and as a coordinated turn (the 7-state [x y z vx vy vz
+   w] of the IMM's turn models, with a weak prior w ~ N(0, init_turn_rate_std^2)) from the
+   straight optimum; the turn is kept where its chi-square is below the batch's best straight
+   fit's by more than init_turn_chi2 (one more parameter, at 0.1 %). The hypothesis carries
+   the turn's 7 states (GaussianHypothesis.turn_state): the IMM's turn models start from them.
 3. Every distinct optimum whose chi-square is acceptable and within `init_hypothesis_chi2` of
    the best becomes a hypothesis (x, P, log-weight -chi2/2): the fore/aft and left/right
    mirrors of a symmetric geometry are carried, not guessed. P is the inverse Fisher
@@ -113,20 +118,38 @@ def _grid_search(xy, z, dt, p_s, v_s, f0, f, sigma, c0, max_speed):
 
 @njit(cache=True)
 def _evaluate(x, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep, d_tau, d_val, d_sig, c0, model_delay,
-              sound_speed_var, k_e_db, beta, l0, min_variance, approx_sigma, exact):
+              sound_speed_var, k_e_db, beta, l0, min_variance, approx_sigma, exact, turn_prior_var):
     """chi2, H'H, H'r and the normalised FOA residuals (r_k = (z_k - g_k) / sigma_k, H_k its
     row / sigma_k; sigma_k^2 = the effective variance at x (exact) or approx_sigma^2, plus the
-    wander variance). ok = False where the model is undefined."""
+    wander variance). ok = False where the model is undefined.
+    x (6,): constant velocity; x (7,): a coordinated turn at rate x[6] (compiled.ct_transition
+    takes the state to each FOA's time; its Jacobian carries the rows to x), with the prior
+    x[6] ~ N(0, turn_prior_var) in the chi-square."""
     K = tau.shape[0]
-    A = np.zeros((6, 6))
-    b = np.zeros(6)
+    n = x.shape[0]
+    A = np.zeros((n, n))
+    b = np.zeros(n)
     resid = np.zeros(K)
     chi = 0.0
     h = np.empty(6)
+    hn = np.empty(n)
     for k in range(K):
-        status, g, R = compiled.foa_measurement(x, tau[k], p_s[k], v_s[k], f0[k], c0, model_delay, given[k],
-                                                cov_v[k], cov_p[k], sound_speed_var, k_e_db, beta, l0,
-                                                min_variance, h)
+        if n == 7:
+            x_k, F = compiled.ct_transition(x, tau[k])
+            status, g, R = compiled.foa_measurement(x_k[:6], 0.0, p_s[k], v_s[k], f0[k], c0, model_delay, given[k],
+                                                    cov_v[k], cov_p[k], sound_speed_var, k_e_db, beta, l0,
+                                                    min_variance, h)
+            for j in range(7):
+                acc = 0.0
+                for i in range(6):
+                    acc += h[i] * F[i, j]
+                hn[j] = acc
+        else:
+            status, g, R = compiled.foa_measurement(x, tau[k], p_s[k], v_s[k], f0[k], c0, model_delay, given[k],
+                                                    cov_v[k], cov_p[k], sound_speed_var, k_e_db, beta, l0,
+                                                    min_variance, h)
+            for j in range(6):
+                hn[j] = h[j]
         if status != compiled.OK:
             return False, np.inf, A, b, resid
         var = (R if exact else approx_sigma[k] * approx_sigma[k]) + wander[k]
@@ -135,11 +158,11 @@ def _evaluate(x, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep, d_tau,
         resid[k] = r
         if keep[k]:
             chi += r * r
-            for i in range(6):
-                hi = h[i] / sigma
+            for i in range(n):
+                hi = hn[i] / sigma
                 b[i] += hi * r
-                for j in range(6):
-                    A[i, j] += hi * h[j] / sigma
+                for j in range(n):
+                    A[i, j] += hi * hn[j] / sigma
     for d in range(d_tau.shape[0]):
         r = (d_val[d] - (x[2] + d_tau[d] * x[5])) / d_sig[d]
         chi += r * r
@@ -150,29 +173,35 @@ def _evaluate(x, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep, d_tau,
         A[2, 5] += hz * hv
         A[5, 2] += hz * hv
         A[5, 5] += hv * hv
+    if n == 7 and turn_prior_var > 0.0:
+        chi += x[6] * x[6] / turn_prior_var
+        b[6] -= x[6] / turn_prior_var
+        A[6, 6] += 1.0 / turn_prior_var
     return True, chi, A, b, resid
 
 
 @njit(cache=True)
 def _batch_fit(x0, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep, d_tau, d_val, d_sig, c0, model_delay,
-               sound_speed_var, k_e_db, beta, l0, min_variance, approx_sigma, exact, max_iter):
-    """Levenberg-Marquardt on the batch from x0: (ok, x, chi2, H'H, normalised residuals)."""
+               sound_speed_var, k_e_db, beta, l0, min_variance, approx_sigma, exact, max_iter, turn_prior_var):
+    """Levenberg-Marquardt on the batch from x0 (6 or 7 states, as _evaluate):
+    (ok, x, chi2, H'H, normalised residuals)."""
     x = x0.copy()
+    n = x.shape[0]
     ok, chi, A, b, resid = _evaluate(x, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep, d_tau, d_val,
                                      d_sig, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance,
-                                     approx_sigma, exact)
+                                     approx_sigma, exact, turn_prior_var)
     if not ok:
         return False, x, chi, A, resid
     lam = 1e-3
     for _ in range(max_iter):
         M = A.copy()
-        for i in range(6):
+        for i in range(n):
             M[i, i] += lam * A[i, i] + 1e-12
         dx = np.linalg.solve(M, b)
         x_new = x + dx
         ok_n, chi_n, A_n, b_n, resid_n = _evaluate(x_new, tau, z, p_s, v_s, f0, given, cov_v, cov_p, wander, keep,
                                                    d_tau, d_val, d_sig, c0, model_delay, sound_speed_var, k_e_db,
-                                                   beta, l0, min_variance, approx_sigma, exact)
+                                                   beta, l0, min_variance, approx_sigma, exact, turn_prior_var)
         if ok_n and chi_n <= chi:
             small = chi - chi_n <= 1e-10 * chi + 1e-12 or np.max(np.abs(dx)) < 1e-9
             x, chi, A, b, resid = x_new, chi_n, A_n, b_n, resid_n
@@ -246,7 +275,7 @@ class FoaInitiator:
                                          a["given"], a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"],
                                          a["d_val"], a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2,
                                          m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance,
-                                         a["approx"], True)
+                                         a["approx"], True, self._turn_prior_var)
         if not ok:
             return math.inf
         limit = self.config.init_outlier_sigma
@@ -270,7 +299,8 @@ class FoaInitiator:
             return _evaluate(np.asarray(point, dtype=float), a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"],
                              a["given"], a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"], a["d_val"],
                              a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2, m.k_e_db,
-                             m.path_loss_exponent, m.reference_distance, m.min_variance, a["approx"], True)
+                             m.path_loss_exponent, m.reference_distance, m.min_variance, a["approx"], True,
+                             self._turn_prior_var)
 
         ok, _, _, _, resid = evaluate(x, np.ones(len(pool), dtype=bool))
         if not ok:
@@ -284,7 +314,7 @@ class FoaInitiator:
         if not ok or not np.all(values > 0):
             return math.inf
         worst = 1.0
-        for i in range(STATE_DIM):
+        for i in range(len(values)):
             for sign in (-1.0, 1.0):
                 ok, chi, _, _, _ = evaluate(x + sign * k * math.sqrt(values[i]) * vectors[:, i], keep)
                 rise = (chi - chi0) / (k * k)
@@ -293,15 +323,20 @@ class FoaInitiator:
                 worst = max(worst, rise, 1.0 / rise)
         return worst
 
+    @property
+    def _turn_prior_var(self) -> float:
+        return self.config.init_turn_rate_std ** 2
+
     def _fit(self, x0, arrays, keep, exact, max_iter=100):
-        """(chi2, x, H'H, normalised residuals) of the compiled LM from x0, or None."""
+        """(chi2, x, H'H, normalised residuals) of the compiled LM from x0 (6 states, or 7 for a
+        coordinated turn), or None."""
         m = self.model
         a = arrays
         ok, x, chi, info, resid = _batch_fit(
             np.asarray(x0, dtype=float), a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"], a["given"], a["cov_v"],
             a["cov_p"], a["wander"], keep, a["d_tau"], a["d_val"], a["d_sig"], m.sound_speed, m.model_delay,
             m.sound_speed_std ** 2, m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance,
-            a["approx"], exact, max_iter)
+            a["approx"], exact, max_iter, self._turn_prior_var)
         if not (ok and np.all(np.isfinite(x)) and x[Z] <= 5.0 and math.isfinite(chi)):
             return None
         return chi, x, info, resid
@@ -367,8 +402,11 @@ class FoaInitiator:
 
     def refine(self, seeds, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation],
                grid_seeds: bool = False) -> List[GaussianHypothesis]:
-        """Local refinement of seed states (at the newest FOA's time) on the batch: the
-        hypotheses, best first ([] if no seed gives an acceptable, observable fit).
+        """Local refinement of seed states (at the newest FOA's time; 6 states, or 7 with a
+        turn rate) on the batch: the hypotheses, best first ([] if no seed gives an acceptable,
+        observable fit). Each seed is fitted at constant velocity and, with init_turn_rate_std
+        > 0, as a coordinated turn from there; the turn is kept where its chi-square is below
+        the best straight fit's (of any seed) by more than init_turn_chi2.
         grid_seeds: the seeds come from the grid; a first fit with the direction-free noise
         brings them close before the effective variances are evaluated at the state."""
         cfg = self.config
@@ -376,45 +414,47 @@ class FoaInitiator:
         now = pool[-1].time
         step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
         arrays = self._arrays(pool, depths, now, step)
-        solutions = []
+        fits = []
         all_kept = np.ones(len(pool), dtype=bool)
         floor = max(cfg.window_size, math.ceil(0.75 * len(pool)))
         for x0 in seeds:
             x = np.asarray(x0, dtype=float)
+            turn_seed = float(x[6]) if x.shape == (7,) else None
+            x = x[:STATE_DIM]
             if grid_seeds:
                 coarse = self._fit(x, arrays, all_kept, False)
                 if coarse is None:
                     continue
                 x = coarse[1]
-            keep = all_kept
-            result = None
-            for _ in range(3):
-                result = self._fit(x, arrays, keep, True)
-                if result is None:
-                    break
-                x = result[1]
-                # Trim what the fit cannot explain (at most a quarter of the batch), then refit.
-                new_keep = np.abs(result[3]) <= cfg.init_outlier_sigma
-                if new_keep.sum() < floor or np.array_equal(new_keep, keep):
-                    break
-                keep = new_keep
-            if result is None:
-                continue
-            chi, x, info, _ = result
-            dof = int(keep.sum()) + arrays["n_depth"] - STATE_DIM
-            if dof > 0 and chi2.sf(chi, dof) < cfg.init_fit_probability:
+            straight = self._accepted(self._trimmed_fit(x, arrays, floor), arrays)
+            turn = None
+            if cfg.init_turn_rate_std > 0:
+                start = straight[1] if straight is not None else x
+                for w0 in ([0.0] if turn_seed is None else [turn_seed, 0.0]):
+                    fit = self._accepted(self._trimmed_fit(np.append(start[:STATE_DIM], w0), arrays, floor), arrays)
+                    if fit is not None and (turn is None or fit[0] < turn[0]):
+                        turn = fit
+            fits.append((straight, turn))
+        # A turn is one more parameter for every optimum, a mirror's too (a turning ghost can
+        # explain the batch nearly as well as the straight truth): it is kept only where it
+        # beats the batch's best straight fit, not just its own seed's, by init_turn_chi2.
+        best_straight = min([f[0][0] for f in fits if f[0] is not None], default=math.inf)
+        solutions = []
+        for straight, turn in fits:
+            if turn is not None and best_straight - turn[0] > cfg.init_turn_chi2:
+                ratio = min(0.5 * ((straight[0] if straight is not None else math.inf) - turn[0]), 25.0)
+                solutions.append(turn + (ratio,))
+                self.counters["init_turn_fit"] += 1
+            elif straight is not None:
+                solutions.append(straight + (0.0,))
+            else:
                 self.counters["init_fit_refused"] += 1
-                continue
-            trimmed = int(len(pool) - keep.sum())
-            # A trimmed FOA counts as explained at the trimming threshold, so that optima
-            # which trim differently compare on the same data.
-            solutions.append((chi + trimmed * cfg.init_outlier_sigma ** 2, x, info, keep, trimmed))
         if not solutions:
             self.counters["init_no_solution"] += 1
             return []
         solutions.sort(key=lambda s: s[0])
         hypotheses = []
-        for chi, x, info, keep, trimmed in solutions:
+        for chi, x, info, keep, trimmed, ratio in solutions:
             if chi - solutions[0][0] > cfg.init_hypothesis_chi2 or len(hypotheses) >= cfg.max_hypotheses:
                 break
             P = self._covariance(info, [o.time for o, k in zip(pool, keep) if k])
@@ -427,13 +467,49 @@ class FoaInitiator:
                 # Less known than the search region itself: not a hypothesis yet.
                 self.counters["init_too_uncertain"] += 1
                 continue
-            if any(self._same_mode(x, h) for h in hypotheses):
+            if any(self._same_mode(x[:STATE_DIM], h) for h in hypotheses):
                 continue
-            hypotheses.append(GaussianHypothesis(x, P, -0.5 * chi))
+            if len(x) > STATE_DIM:
+                hypotheses.append(GaussianHypothesis(x[:STATE_DIM].copy(), P[:STATE_DIM, :STATE_DIM].copy(),
+                                                     -0.5 * chi, turn_state=x, turn_covariance=P,
+                                                     turn_log_ratio=ratio))
+            else:
+                hypotheses.append(GaussianHypothesis(x, P, -0.5 * chi))
             self.counters["init_trimmed_foa"] += trimmed
         if len(hypotheses) > 1:
             self.counters["init_ambiguous"] += 1
         return hypotheses
+
+    def _trimmed_fit(self, x, arrays, floor):
+        """The exact fit from x, what it cannot explain trimmed (at most a quarter of the
+        batch) and refitted, up to three times: (chi2, x, H'H, residuals, keep) or None."""
+        keep = np.ones(len(arrays["tau"]), dtype=bool)
+        result = None
+        for _ in range(3):
+            result = self._fit(x, arrays, keep, True)
+            if result is None:
+                return None
+            x = result[1]
+            new_keep = np.abs(result[3]) <= self.config.init_outlier_sigma
+            if new_keep.sum() < floor or np.array_equal(new_keep, keep):
+                break
+            keep = new_keep
+        return result + (keep,)
+
+    def _accepted(self, result, arrays):
+        """(chi2 with each trimmed FOA counted at the trimming threshold, x, H'H, keep, trimmed)
+        of a fit whose chi-square is acceptable, else None. Trimmed FOAs count as explained at
+        the threshold so that optima which trim differently compare on the same data; the turn
+        rate's prior counts as one observation."""
+        if result is None:
+            return None
+        chi, x, info, _, keep = result
+        cfg = self.config
+        dof = int(keep.sum()) + arrays["n_depth"] - len(x) + (len(x) > STATE_DIM)
+        if dof > 0 and chi2.sf(chi, dof) < cfg.init_fit_probability:
+            return None
+        trimmed = int(len(keep) - keep.sum())
+        return chi + trimmed * cfg.init_outlier_sigma ** 2, x, info, keep, trimmed
 
     @staticmethod
     def _same_mode(x, h: GaussianHypothesis) -> bool:
@@ -447,10 +523,24 @@ class FoaInitiator:
             return False
 
     def _covariance(self, info, times):
+        """The fit's covariance (6, 6), or (7, 7) for a turn: inverse Fisher information plus the
+        process noise the batch accumulates, inflated; None where the six states are not
+        observable (the turn rate's information is the Schur complement's business)."""
         cfg = self.config
-        result = model.crlb(info)
-        if not result.observable:
-            return None
-        P = np.linalg.inv(info) + accumulated_process_noise(times, cfg.init_accel_variance)
+        if info.shape[0] > STATE_DIM:
+            try:
+                inverse = np.linalg.inv(info)
+                six = np.linalg.inv(inverse[:STATE_DIM, :STATE_DIM])
+            except np.linalg.LinAlgError:
+                return None
+            if not model.crlb(0.5 * (six + six.T)).observable:
+                return None
+            P = inverse
+        else:
+            result = model.crlb(info)
+            if not result.observable:
+                return None
+            P = np.linalg.inv(info)
+        P[:STATE_DIM, :STATE_DIM] += accumulated_process_noise(times, cfg.init_accel_variance)
         P = cfg.init_covariance_inflation * 0.5 * (P + P.T)
         return compiled.make_pd(P, cfg.min_variance)

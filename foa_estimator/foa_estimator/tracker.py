@@ -79,6 +79,12 @@ def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
     return GaussianHypothesis(x, 0.5 * (P + P.T), top + math.log(total), nis)
 
 
+def _fit_state(h: GaussianHypothesis) -> np.ndarray:
+    """The state a batch fit of the mode starts from: its 7 turn states where the batch was
+    fitted by a coordinated turn, else its 6."""
+    return h.turn_state if h.turn_state is not None else h.x
+
+
 def _mixture(hypotheses):
     """(weights normalised, the dominant's mean, covariance with the modes' spread)."""
     if len(hypotheses) == 1:
@@ -426,7 +432,8 @@ class FoaTracker:
             self.counters["batch_check_track_is_a_mode"] += 1
             return ""
         if cfg.init_max_nonlinearity > 1.0 and not any(
-                self.initiator.nonlinearity(h.x, pool, self.depths) <= cfg.init_max_nonlinearity for h in found):
+                self.initiator.nonlinearity(_fit_state(h), pool, self.depths) <= cfg.init_max_nonlinearity
+                for h in found):
             self.counters["batch_check_not_gaussian"] += 1
             return ""
         self.counters["batch_check_corrected"] += 1
@@ -501,6 +508,8 @@ class FoaTracker:
         if not self.state.hypotheses:
             return 0.0
         h = max(self.state.hypotheses, key=lambda k: k.log_weight)
+        if h.model_means is None and h.turn_state is not None:
+            return float(h.turn_state[6])      # a batch fitted by a coordinated turn
         if h.model_means is None or len(h.model_probabilities) != len(h.model_means):
             return 0.0
         return float(np.dot(h.model_probabilities, h.model_means[:, 6]))
@@ -646,9 +655,15 @@ class FoaTracker:
         self._batch = self._batch[-cfg.init_max_measurements:]
         predicted = []
         for h in state.hypotheses:
+            if h.turn_state is not None:
+                x7, P7 = compiled.ct_predict(h.turn_state, h.turn_covariance, obs.time - state.time,
+                                             cfg.accel_noise_variance, max(cfg.imm_turn_rate_noises, default=0.0))
+                predicted.append(GaussianHypothesis(x7[:6].copy(), P7[:6, :6].copy(), h.log_weight, turn_state=x7,
+                                                    turn_covariance=P7, turn_log_ratio=h.turn_log_ratio))
+                continue
             x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
             predicted.append(GaussianHypothesis(x, P, h.log_weight))
-        seeds = [h.x for h in predicted]
+        seeds = [_fit_state(h) for h in predicted]
         if len(self._batch) % cfg.init_retry_every == 0:
             hyps = self.initiator.initiate(self._batch, self.depths, extra_seeds=seeds)
             self.counters["init_batch_search"] += 1
@@ -672,7 +687,7 @@ class FoaTracker:
             # Precise by its linearised covariance, but is the fit Gaussian? A short batch's
             # chi-square can be a curved valley whose linearisation is far narrower than the
             # error (a fit 39 m off with an 8.6 m std): the batch goes on until it is.
-            departure = self.initiator.nonlinearity(hyps[0].x, self._batch, self.depths)
+            departure = self.initiator.nonlinearity(_fit_state(hyps[0]), self._batch, self.depths)
             if departure > cfg.init_max_nonlinearity:
                 done = False
                 self.counters["init_batch_not_gaussian"] += 1

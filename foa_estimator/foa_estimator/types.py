@@ -65,10 +65,20 @@ class GaussianHypothesis:
     model_covariances: Optional[np.ndarray] = None
     model_probabilities: tuple = ()
     model_anchor: tuple = ()
+    # A batch fit by a coordinated turn (FoaInitiator): its 7-state [x y z vx vy vz w] (7,) and
+    # covariance (7, 7), of which x and P are the six states' part, and the log likelihood
+    # ratio of the turn against the straight fit of the same batch (chi-square difference / 2).
+    # None for a straight fit and for a filter's mode.
+    turn_state: Optional[np.ndarray] = None
+    turn_covariance: Optional[np.ndarray] = None
+    turn_log_ratio: float = 0.0
 
     def __post_init__(self):
         if np.shape(self.x) != (6,) or np.shape(self.P) != (6, 6):
             raise ValueError(f"a hypothesis needs x (6,) and P (6, 6), got {np.shape(self.x)}, {np.shape(self.P)}")
+        if self.turn_state is not None and (np.shape(self.turn_state) != (7,)
+                                            or np.shape(self.turn_covariance) != (7, 7)):
+            raise ValueError("a turn fit needs turn_state (7,) and turn_covariance (7, 7)")
 
 
 @dataclass

@@ -239,12 +239,10 @@ def cv_predict(x, P, dt, accel_variance):
 
 
 @njit(cache=True)
-def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
-    """Nearly-coordinated-turn prediction of the 7-state [x y z vx vy vz w] over dt (Bar-Shalom,
-    Li, Kirubarajan 11.7): the horizontal velocity turns at the state's own rate w [rad/s,
-    CCW], z is constant velocity, w a random walk (turn_rate_variance [rad^2/s^3] x |dt|);
-    P -> F P F' + Q with F the Jacobian at x (w included) and the constant-velocity Q of eq. 6
-    on the first six states."""
+def ct_transition(x, dt):
+    """The nearly-coordinated-turn motion of the 7-state [x y z vx vy vz w] over dt (any sign):
+    the state dt later and the Jacobian F (7, 7) of it w.r.t. x (w included). The horizontal
+    velocity turns at the state's own rate w [rad/s, CCW]; z moves at constant velocity."""
     w = x[6]
     vx, vy = x[3], x[4]
     wt = w * dt
@@ -272,6 +270,16 @@ def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
     x_new[2] = x[2] + dt * x[5]
     x_new[3] = c * vx - s * vy
     x_new[4] = s * vx + c * vy
+    return x_new, F
+
+
+@njit(cache=True)
+def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
+    """Nearly-coordinated-turn prediction of the 7-state [x y z vx vy vz w] over dt (Bar-Shalom,
+    Li, Kirubarajan 11.7; ct_transition): w a random walk (turn_rate_variance [rad^2/s^3] x
+    |dt|); P -> F P F' + Q with F the Jacobian at x (w included) and the constant-velocity Q of
+    eq. 6 on the first six states."""
+    x_new, F = ct_transition(x, dt)
     FP = np.zeros((7, 7))
     for i in range(7):
         for k in range(7):

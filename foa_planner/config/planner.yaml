@@ -38,7 +38,7 @@ planner:
     # basis: an estimate of hundreds of m std still gives the direction to an AUV kilometres away;
     # the circling USV instead fell 1.5 km behind a case-4 AUV in 25 min
     # (benchmarks/bench_long_run.py)
-    homing_max_position_std: 1000.0  # the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, stale, or lost carrying its last good estimate) whose horizontal position std, predicted to now, is below this, while the USV is farther than approach_range and 3 such std from it (0: never; every mode but straight) [m] (>= 0, <= 10000000)
+    homing_max_position_std: 1000.0  # the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, stale, or lost carrying its last good estimate) whose horizontal position std, predicted to now, is below this, while the USV is farther than approach_range and 3 such std from it (a lost or stale estimate, dead-reckoned: beyond approach_range alone) (0: never; every mode but straight) [m] (>= 0, <= 10000000)
     stale_timeout: 10.0  # an estimate older than this (vs. the newest GPS fix) is stale [s] (> 0, <= 1000000)
     carrier_frequency: 10000.0  # ping carrier f0 in the FIM [Hz] (> 0, <= 1000000)
     # basis: the estimator's sound_speed

@@ -60,7 +60,7 @@ PARAMS = (
     Param("command_latency_steps", 1, "steps before a command takes effect: 1 in the lockstep simulation (usv_sim applies step k-1's command in step k), 0 on a vehicle that acts at once", "", low=0, high=1),
     Param("steer_max_position_std", 25.0, "an estimate that is not tracking (initialising or degraded) is still steered by when its horizontal position std is below this (0: tracking estimates only)", "m", low=0.0, high=1e6,
           basis="the estimator's TRACKING bound is 10 m; an estimate of 10-25 m std is 5-15 m off (measured), close enough to stay with the AUV, while the safe circle at 1.5 m/s loses 0.5 m/s to a 2 m/s AUV"),
-    Param("homing_max_position_std", 1000.0, "the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, stale, or lost carrying its last good estimate) whose horizontal position std, predicted to now, is below this, while the USV is farther than approach_range and 3 such std from it (0: never; every mode but straight)", "m", low=0.0, high=1e7,
+    Param("homing_max_position_std", 1000.0, "the safe pattern homes on an estimate too uncertain to plan from (initialising, degraded, stale, or lost carrying its last good estimate) whose horizontal position std, predicted to now, is below this, while the USV is farther than approach_range and 3 such std from it (a lost or stale estimate, dead-reckoned: beyond approach_range alone) (0: never; every mode but straight)", "m", low=0.0, high=1e7,
           basis="an estimate of hundreds of m std still gives the direction to an AUV kilometres away; the circling USV instead fell 1.5 km behind a case-4 AUV in 25 min (benchmarks/bench_long_run.py)"),
     Param("stale_timeout", 10.0, "an estimate older than this (vs. the newest GPS fix) is stale", "s", low=0.0, high=1e6, low_exclusive=True),
     Param("carrier_frequency", 10000.0, "ping carrier f0 in the FIM", "Hz", low=0.0, high=1e6, low_exclusive=True),
@@ -255,8 +255,11 @@ class PlannerNode(Node):
         reason = self._why_unsafe()
         if reason:
             home_on, turn_rate, stamp, std = self._homing_target()
+            est = self.estimate
+            dead_reckoned = home_on is not None and (
+                est.status == AuvStateEstimate.STATUS_LOST or self._fix[0] - stamp > self.params["stale_timeout"])
             plan = self.planner.safe(usv_state, reason, home_on=home_on, turn_rate=turn_rate, now=self._fix[0],
-                                     estimate_time=stamp, home_std=std)
+                                     estimate_time=stamp, home_std=std, dead_reckoned=dead_reckoned)
         else:
             est = self.estimate
             x_hat = _state_of(est)

@@ -126,12 +126,17 @@ class Planner:
         return min(max(cfg.speed_factor * math.hypot(x_hat[3], x_hat[4]), cfg.min_reference_speed), cfg.max_speed)
 
     def safe(self, usv_state, reason: str, home_on=None, turn_rate: float = 0.0, now: Optional[float] = None,
-             estimate_time: Optional[float] = None, home_std: float = 0.0) -> Plan:
+             estimate_time: Optional[float] = None, home_std: float = 0.0, dead_reckoned: bool = False) -> Plan:
         """The safe pattern: a slow circle; with home_on (an estimate [x y z vx vy vz] too
         uncertain to plan from, at estimate_time, horizontal position std home_std) and a
         following mode, homing on it while the USV is farther than approach_range and than
         HOMING_STD_FACTOR x home_std (the direction to the AUV is then known to ~20 deg);
-        released within approach_release_range, or within 2 home_std (hysteresis)."""
+        released within approach_release_range, or within 2 home_std (hysteresis).
+        dead_reckoned: home_on is a lost or stale track's last estimate predicted to now, which
+        no FOA moves any more: there is no estimate error to run after, and circling lets the
+        AUV go at its full speed while the track re-initialises (case 4 over 2 h: 2.4 km behind
+        after 20 min, out of the initiator's search radius), so the std does not hold it back:
+        homing beyond approach_range, released within approach_release_range."""
         self._previous = None
         cfg = self.config
         usv_state = np.asarray(usv_state, dtype=float)
@@ -143,13 +148,15 @@ class Planner:
                 x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
             std = float(home_std) if math.isfinite(home_std) and home_std > 0 else 0.0
-            engage = max(cfg.approach_range, HOMING_STD_FACTOR * std)
-            release = max(cfg.approach_release_range, (HOMING_STD_FACTOR - 1.0) * std)
+            factor = 0.0 if dead_reckoned else HOMING_STD_FACTOR
+            engage = max(cfg.approach_range, factor * std)
+            release = max(cfg.approach_release_range, (factor - 1.0) * std)
             self.homing = separation > (release if self.homing else engage)
             if self.homing:
                 speed = self._approach_speed(self.reference_speed(x_hat))
                 speed, turn = (float(v) for v in self._approach_input(x_hat, usv_state, speed, turn_rate))
-                reason = (f"homing: USV {separation:.0f} m from an estimate too uncertain to plan from "
+                what = "the dead-reckoned last estimate" if dead_reckoned else "an estimate too uncertain to plan from"
+                reason = (f"homing: USV {separation:.0f} m from {what} "
                           f"(releases within {release:.0f} m: approach_release_range or 2 std); {reason}")
         else:
             self.homing = False
