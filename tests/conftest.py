@@ -18,17 +18,27 @@ INSTALL_SPACE = REPO_ROOT / "ros2_ws" / "install"
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
+_LEASES = []
+
+
 def _test_domain_id() -> int:
-    """This test process's domain: FOA_TEST_DOMAIN_ID, else ROS_DOMAIN_ID, else one from the
-    pid, chosen once by the first process (pytest-xdist's controller) and handed to its workers
-    in _FOA_TEST_BASE_DOMAIN; worker gwN takes base + N, so that two workers' graphs (a replay's
-    /clock, a simulator's ticks) never meet."""
-    base = os.environ.get("_FOA_TEST_BASE_DOMAIN") or os.environ.get("FOA_TEST_DOMAIN_ID") \
-        or os.environ.get("ROS_DOMAIN_ID") or str(1 + os.getpid() % 100)
-    os.environ["_FOA_TEST_BASE_DOMAIN"] = base
+    """This test process's domain: with FOA_TEST_DOMAIN_ID=N, N + the pytest-xdist worker's
+    index (gwK: N + K); else a free domain leased as `foa run` leases one (foa_common.isolation:
+    no DDS participant on this host uses it, and a lock file holds it while this process lives),
+    so that two workers, or two test runs started together, never meet on one domain (a
+    replay's /clock in another's lockstep run). ROS_DOMAIN_ID is not read: tests pick their own."""
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
     index = int(worker[2:]) if worker[2:].isdigit() else 0
-    return 1 + (int(base) - 1 + index) % 100
+    explicit = os.environ.get("FOA_TEST_DOMAIN_ID")
+    if explicit:
+        return 1 + (int(explicit) - 1 + index) % 100
+    try:
+        from foa_common.isolation import lease_domain
+    except ImportError:     # the workspace is not sourced: pytest_sessionstart says so
+        return 1 + (os.getpid() + index) % 100
+    lease = lease_domain()
+    _LEASES.append(lease)
+    return lease.domain_id
 
 
 os.environ["ROS_DOMAIN_ID"] = str(_test_domain_id())

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from foa_estimator import EstimatorConfig, FoaTracker
+from foa_estimator import STATUS_TRACKING, EstimatorConfig, FoaTracker
 from scenario import Scenario, feed
 
 NOISE = dict(foa_noise=True, sound_speed_std=1.5, gps_position_std=0.5, gps_velocity_std=0.02, depth_loss=0.2)
@@ -65,3 +65,18 @@ def test_a_straight_auv_is_not_given_a_turn(pattern, seed):
     assert hypotheses and all(h.turn_state is None for h in hypotheses), \
         [None if h.turn_state is None else round(float(h.turn_state[6]), 4) for h in hypotheses]
     assert tracker.counters_all["init_turn_fit"] == 0
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13 open: a turn that ends inside the batch is fitted, and handed over, "
+                   "as one constant-rate turn; the track then stays TRACKING ~80 m off with a 7 m std (before the turn "
+                   "fit it stayed INITIALIZING with a 150-500 m std: review of b2ef513)")
+def test_a_turn_ending_inside_the_batch_is_not_tracked_confidently_wrong():
+    foas, depths, truth = Scenario(steps=100, seed=1, auv_turn=((45.0, 0.05), (1e6, 0.0)),
+                                   usv_pattern="straight_then_zigzag", **NOISE).run()
+    wrong = []
+    for k, e in enumerate(feed(FoaTracker(EstimatorConfig()), foas, depths)):
+        if e is not None and e.x is not None and e.status == STATUS_TRACKING:
+            err = e.x - truth[k]
+            if float(err @ np.linalg.solve(e.P, err)) > NEES6_999:
+                wrong.append(k)
+    assert not wrong, f"{len(wrong)} TRACKING estimates outside their 99.9 % ellipsoid, from ping {wrong[0]}"

@@ -82,7 +82,9 @@ def test_hysteresis_releases_within_the_release_range_and_reengages_beyond_the_a
 def test_approach_disabled_beyond_any_range_and_for_baselines():
     log = _fly(5, usv=(-400.0, 0.0, 0.0, 0.0), approach_range=1e6, approach_release_range=1e5)
     assert all(m == "optimized" for m, _, _ in log)
-    log = _fly(5, usv=(-400.0, 0.0, 0.0, 0.0), mode="linear_follow")
+    # The paper's followers (follow_catch_up_range beyond any range) never approach; by default
+    # they catch up from beyond 200 m (test_a_follower_far_behind_catches_up_then_follows).
+    log = _fly(5, usv=(-400.0, 0.0, 0.0, 0.0), mode="linear_follow", follow_catch_up_range=1e7)
     assert all(m == "linear_follow" for m, _, _ in log)
     with pytest.raises(ValueError, match="approach_release_range"):
         PlannerConfig(approach_range=100.0, approach_release_range=120.0).validate()
@@ -247,6 +249,16 @@ def test_planner_node_homes_on_an_uncertain_estimate(ros_context):
         node.estimate = lost
         node.plan()
         assert node.last_status.reason.startswith("homing: USV 122 m from the dead-reckoned"), node.last_status.reason  # 1 s on at 2 m/s
+        # A LOST message carries the last good state under the stamp of the FOA that lost it:
+        # the USV dead-reckons from the last live estimate's own time instead (here 100 s
+        # before: 200 m further on at 2 m/s).
+        live = _uncertain_estimate(120.0, 0.0, 5.0, -90.0)
+        node._on_estimate(live)
+        lost = _uncertain_estimate(120.0, 0.0, 5.0, 9.0)
+        lost.status = AuvStateEstimate.STATUS_LOST
+        node._on_estimate(lost)
+        node.plan()
+        assert node.last_status.reason.startswith("homing: USV 320 m from the dead-reckoned"), node.last_status.reason
     finally:
         node.destroy_node()
 
@@ -262,3 +274,24 @@ def test_a_dead_reckoned_estimate_is_homed_on_whatever_its_std():
                                          dead_reckoned=True)
     assert not live.reason.startswith("homing")
     assert lost.reason.startswith("homing") and lost.speed == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("mode", ["linear_follow", "sin_follow_1"])
+def test_a_follower_far_behind_catches_up_then_follows(mode):
+    # 430 m from the AUV, heading away: beyond follow_catch_up_range the follower closes at the
+    # approach speed, and follows again (its own rule) once within approach_range.
+    log = _fly(200, usv=(-400.0, -150.0, 0.0, 2.0), mode=mode)
+    modes = [m for m, _, _ in log]
+    assert modes[0] == APPROACH and log[0][2].reason.startswith("catch-up")
+    assert log[0][2].speed == pytest.approx(3.0)
+    released = modes.index(mode)
+    assert log[released][1] < RANGE + 3.0 * T0 * 3.0
+    assert all(m == mode for m in modes[released:]), "caught up again without falling behind"
+    # Between approach_range and follow_catch_up_range a follower follows by its own rule.
+    near = _fly(1, usv=(-150.0, 0.0, 0.0, 0.0), mode=mode)
+    assert near[0][0] == mode
+
+
+def test_the_catch_up_range_must_be_positive():
+    with pytest.raises(ValueError, match="follow_catch_up_range"):
+        PlannerConfig(follow_catch_up_range=0.0).validate()

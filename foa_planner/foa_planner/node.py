@@ -84,6 +84,8 @@ PARAMS = (
           basis="1.5x the AUV's 2 m/s: closes ~0.7-1 m/s, within usv_sim's 4 m/s limit; eq. 22's 2.3 m/s closes 0.1-0.3 m/s"),
     Param("approach_max_lead", 60.0, "the approach aims where the AUV will be when the USV gets there, at most this far ahead", "s", low=0.0, high=1e5,
           basis="a straight leg's minute; a turning AUV's prediction is not worth more"),
+    Param("follow_catch_up_range", 200.0, "linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (1e7: never, the paper's followers)", "m", low=0.0, high=1e7, low_exclusive=True,
+          basis="eq. 22's 1.15 x the AUV's speed leaves a follower ~0.1 m/s after the USV heading noise; without it LinearFollow ended 664 m behind over 2 h of case 1 (benchmarks/bench_long_run.py)"),
     Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["estimator", "usv_sim"], "lockstep participants whose outputs this node reads"),
@@ -113,6 +115,7 @@ class PlannerNode(Node):
             safe_turn_rate=p["safe_turn_rate"], command_latency_steps=p["command_latency_steps"],
             approach_range=p["approach_range"], approach_release_range=p["approach_release_range"],
             approach_speed=p["approach_speed"], approach_max_lead=p["approach_max_lead"],
+            follow_catch_up_range=p["follow_catch_up_range"],
             cost=CostConfig(horizon=p["horizon"], window_size=p["window_size"], step_period=p["step_period"],
                             weights=tuple(p["weights"]), kind=p["cost"], normalise=p["normalise"],
                             crlb_floor=p["crlb_floor"], distance_scale=p["distance_scale"],
@@ -137,6 +140,10 @@ class PlannerNode(Node):
         self.lockstep.subscription(TwistWithCovarianceStamped, p["gps_vel_topic"], self._on_vel, SENSOR_QOS,
                                    required=required)
         self.estimate = None
+        # The newest estimate that was not LOST, with its own stamp: a LOST message carries the
+        # last good state under the stamp of the FOA that lost it (AuvStateEstimate.msg), so
+        # dead-reckoning from that stamp would start from the wrong time.
+        self._last_live = None
         self._fix = None            # (t, enu position)
         self._course = 0.0
         self._velocity = np.zeros(3)
@@ -181,6 +188,8 @@ class PlannerNode(Node):
 
     def _on_estimate(self, msg: AuvStateEstimate):
         self.estimate = msg
+        if msg.status != AuvStateEstimate.STATUS_LOST:
+            self._last_live = msg
         if not self.lockstep.enabled:
             self.plan()
 
@@ -215,6 +224,8 @@ class PlannerNode(Node):
         std, predicted from its stamp to now (so a stale one, e.g. the last good estimate of a
         LOST track, counts with the uncertainty its age adds), is within homing_max_position_std."""
         est, limit = self.estimate, self.params["homing_max_position_std"]
+        if est is not None and est.status == AuvStateEstimate.STATUS_LOST and self._last_live is not None:
+            est = self._last_live
         if est is None or self._fix is None or not limit > 0:
             return None, 0.0, None, 0.0
         x_hat = _state_of(est)
@@ -258,6 +269,8 @@ class PlannerNode(Node):
             est = self.estimate
             dead_reckoned = home_on is not None and (
                 est.status == AuvStateEstimate.STATUS_LOST or self._fix[0] - stamp > self.params["stale_timeout"])
+            if dead_reckoned:
+                turn_rate = 0.0     # a turn rate held for minutes would circle the target in place
             plan = self.planner.safe(usv_state, reason, home_on=home_on, turn_rate=turn_rate, now=self._fix[0],
                                      estimate_time=stamp, home_std=std, dead_reckoned=dead_reckoned)
         else:

@@ -75,6 +75,11 @@ class PlannerConfig:
     approach_release_range: float = 30.0  # [m] ... until within this
     approach_speed: float = 3.0           # [m/s] (at least v_bar)
     approach_max_lead: float = 60.0       # [s] how far ahead of the AUV the approach aims at most
+    # The followers (linear_follow, sin_follow_*) close in the same way beyond this [m] until
+    # within approach_range (or this, if nearer) (inf: never, the paper's followers). Eq. 22's 1.15 x the AUV's
+    # speed leaves them ~0.1 m/s of margin after the USV's heading noise, and every spell of the
+    # safe pattern costs the AUV's full speed: over 2 h of case 1 LinearFollow ended 664 m behind.
+    follow_catch_up_range: float = 200.0
 
     def validate(self):
         if self.mode not in MODES:
@@ -89,6 +94,8 @@ class PlannerConfig:
             raise ValueError(f"command_latency_steps must be 0 or 1, got {self.command_latency_steps}")
         if not (0 <= self.approach_release_range < self.approach_range):
             raise ValueError("approach_release_range must be >= 0 and below approach_range")
+        if not self.follow_catch_up_range > 0:
+            raise ValueError("follow_catch_up_range must be > 0")
         if not (self.approach_speed >= 0 and self.approach_max_lead >= 0):
             raise ValueError("approach_speed and approach_max_lead must be >= 0")
         self.cost.validate()
@@ -119,6 +126,7 @@ class Planner:
         self._previous: Optional[np.ndarray] = None
         self._in_force: Optional[tuple] = None     # the last command issued (speed, turn rate)
         self.approaching = False                   # the approach phase is engaged
+        self.catching_up = False                   # a follower is closing beyond follow_catch_up_range
         self.homing = False                        # the safe pattern is homing on an uncertain estimate
 
     def reference_speed(self, x_hat) -> float:
@@ -231,6 +239,13 @@ class Planner:
             self._previous = None
             reason = (f"approach: USV {separation:.0f} m from the AUV (engages beyond {cfg.approach_range:g} m, "
                       f"releases within {cfg.approach_release_range:g} m)")
+        elif cfg.mode != "optimized" and cfg.mode != "straight" and self._catch_up(x_hat, usv_state):
+            mode = APPROACH
+            separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
+            speed = self._approach_speed(v_bar)
+            inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
+            reason = (f"catch-up: {cfg.mode} USV {separation:.0f} m from the AUV (engages beyond "
+                      f"{cfg.follow_catch_up_range:g} m, releases within {cfg.approach_range:g} m)")
         elif cfg.mode == "optimized":
             lower = np.tile([cfg.lower_speed_fraction * v_bar, -cfg.max_turn_rate], K)
             upper = np.tile([v_bar, cfg.max_turn_rate], K)
@@ -271,6 +286,15 @@ class Planner:
         else:
             self.approaching = separation > cfg.approach_range
         return self.approaching
+
+    def _catch_up(self, x_hat, usv_state) -> bool:
+        """Whether a follower's catch-up is engaged this step: beyond follow_catch_up_range,
+        until within approach_range."""
+        cfg = self.config
+        separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
+        limit = min(cfg.approach_range, cfg.follow_catch_up_range) if self.catching_up else cfg.follow_catch_up_range
+        self.catching_up = separation > limit
+        return self.catching_up
 
     def _approach_input(self, x_hat, usv_state, speed, turn_rate):
         """[speed, turn rate] straight at the meeting point: the AUV predicted (at its turn
