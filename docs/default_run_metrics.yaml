@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087887787
-  rmse_position: 3.2521619401936563
-  rmse_velocity: 0.10051913349949605
-  final_position_error: 2.6230387139393243
-  mean_nees6: 2.8215751222830203
-  mean_nees3: 1.9624373536347053
+  rmse_position: 2.589173446978993
+  rmse_velocity: 0.09863586788542858
+  final_position_error: 1.568067458018232
+  mean_nees6: 2.5847764899012344
+  mean_nees3: 1.7523234330535282
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.495549630033944
-  usv_matr: 0.10987745291161062
+  usv_mas: 2.4935383532874034
+  usv_matr: 0.11019617382678752
   auv_mas: 1.9993807726091426
   auv_matr: 0.00044344638844959027
   diverged: false
   divergence_reason: ''
-  sse_position: 2051.8521133373683
-  sse_velocity: 1.960194662700965
+  sse_position: 1300.5409128769695
+  sse_velocity: 1.8874326801012742
 steps: 201
 sim_time: 600.0
-wall_time: 9.114223356998991
-real_time_factor: 65.83117140082464
+wall_time: 10.813373780001712
+real_time_factor: 55.486845475520504
 interrupted: false
 recording:
   recorded:
