@@ -6,10 +6,15 @@ default run: the initial search and batch fit, the IMM with its turn models, the
 compiled PSO, also called directly: warm_planner); seconds once the cache is warm. The run takes the IMM's compiled cycle
 (foa_estimator.imm.cycle); the generic cycle, which an updater without a compiled kernel (the
 rolling sequential EKF) takes, compiles its own two kernels (imm.conclude, imm.posterior), and
-that updater calls updaters.gaussian_log_likelihood from Python: those are warmed here too. Usage: python scripts/compile_kernels.py."""
+that updater calls updaters.gaussian_log_likelihood from Python: those are warmed here too.
+The planner's kernels and the estimator's compile in two processes at once (about 60 s each
+on a cold cache, 2 cores here); the warm-up run follows the AUV (linear_follow) so that it
+does not compile the planner's kernels a second time. Usage: python scripts/compile_kernels.py."""
 
+import multiprocessing
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
@@ -53,14 +58,23 @@ def warm_planner():
             raise SystemExit(f"compile_kernels: the planner did not optimise ({plan.mode}: {plan.reason})")
 
 
-def main():
-    start = time.perf_counter()
-    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.duration=90"])
+def warm_estimator():
+    """The estimator's kernels: a 90 s case-4 run on the fast path, then the generic IMM cycle."""
+    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.duration=90",
+                                                       "run.mode=linear_follow"])
     outcome = run_direct(cfg, keep=False)
     if outcome.interrupted:
         raise SystemExit(f"compile_kernels: the warm-up run stopped after {outcome.steps_done} steps")
     warm_generic_imm_cycle()
-    warm_planner()
+
+
+def main():
+    start = time.perf_counter()
+    # spawn: each part starts from a fresh interpreter, not a fork of this one's numba state.
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        parts = [pool.submit(warm_planner), pool.submit(warm_estimator)]
+        for part in parts:
+            part.result()   # re-raises a part's failure here
     print(f"numba kernels compiled and cached ({time.perf_counter() - start:.0f} s)")
 
 

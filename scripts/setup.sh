@@ -41,7 +41,9 @@ stamp="$VENV/.requirements.sha256"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$req_hash" ]; then
   say "installing pinned packages from requirements.txt (first time: about a minute)"
   rm -f "$stamp"
-  "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REQ" \
+  # --no-compile: byte-compiling all 258 packages took about half of the install here; Python
+  # compiles each module at its first import instead.
+  "$VENV/bin/python" -m pip install --disable-pip-version-check --no-compile -q -r "$REQ" \
     || die "pip install failed (see above); re-run scripts/setup.sh once the cause is fixed."
   echo "$req_hash" > "$stamp"
 else
@@ -67,15 +69,26 @@ fi
 # ---- 4. colcon build --------------------------------------------------------------------
 # shellcheck source=../ros2_ws/env.sh
 FOA_ENV_QUIET=1 source "$WS/env.sh"
-say "building the workspace with colcon (incremental)"
-cd "$WS"; mkdir -p "$WS/log"
-if ! colcon build --event-handlers console_cohesion- summary- status- \
-      --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
-      > "$WS/log/latest_setup_build.txt" 2>&1 ; then
-  tail -n 40 "$WS/log/latest_setup_build.txt" >&2 || true
-  die "colcon build failed; full log: ros2_ws/log/latest_setup_build.txt. Re-running scripts/setup.sh resumes the build."
+# colcon reruns every ament_python package's setup.py even when nothing changed (~30 s here):
+# skip the build when the sources and the pinned packages are those of the last build.
+build_hash=$( { echo "$req_hash"; cd "$WS/src" && find -L . -type f ! -path '*/__pycache__/*' ! -name '*.pyc' \
+               ! -path '*.egg-info/*' -print0 | LC_ALL=C sort -z | xargs -0 sha256sum; } | sha256sum | awk '{print $1}')
+build_stamp="$WS/install/.sources.sha256"
+if [ -f "$WS/install/local_setup.bash" ] && [ "$(cat "$build_stamp" 2>/dev/null)" = "$build_hash" ]; then
+  say "workspace up to date (sources unchanged since its last build)"
+else
+  say "building the workspace with colcon (incremental)"
+  rm -f "$build_stamp"
+  cd "$WS"; mkdir -p "$WS/log"
+  if ! colcon build --event-handlers console_cohesion- summary- status- \
+        --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
+        > "$WS/log/latest_setup_build.txt" 2>&1 ; then
+    tail -n 40 "$WS/log/latest_setup_build.txt" >&2 || true
+    die "colcon build failed; full log: ros2_ws/log/latest_setup_build.txt. Re-running scripts/setup.sh resumes the build."
+  fi
+  echo "$build_hash" > "$build_stamp"
+  say "workspace built"
 fi
-say "workspace built"
 
 # ---- 5. numba kernels -------------------------------------------------------------------
 # The first compile of the FOA model, estimator and planner kernels takes about a minute: longer

@@ -75,3 +75,6 @@ def test_setup_rerun_does_nothing_already_done():
     assert result.returncode == 0, result.stderr
     assert "venv packages up to date" in result.stdout
     assert "CMake path fix already applied" in result.stdout
+    # (Fails where a source changed since the last setup: the tests would then run a stale
+    # install space; run scripts/setup.sh first.)
+    assert "workspace up to date" in result.stdout, result.stdout
