@@ -80,3 +80,16 @@ def test_a_turn_ending_inside_the_batch_is_not_tracked_confidently_wrong():
             if float(err @ np.linalg.solve(e.P, err)) > NEES6_999:
                 wrong.append(k)
     assert not wrong, f"{len(wrong)} TRACKING estimates outside their 99.9 % ellipsoid, from ping {wrong[0]}"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 13 open: a USV circling an AUV that turns all the time (0.05 rad/s) "
+                   "starts a track on a ghost 100-165 m off and holds it TRACKING with a ~5 m std")
+def test_a_circling_usv_beside_a_turning_auv_is_not_tracked_confidently_wrong():
+    foas, depths, truth = _run(0.05, 60, pattern="circle", seed=1)
+    wrong = []
+    for k, e in enumerate(feed(FoaTracker(EstimatorConfig()), foas, depths)):
+        if e is not None and e.x is not None and e.status == STATUS_TRACKING:
+            err = e.x - truth[k]
+            if float(err @ np.linalg.solve(e.P, err)) > NEES6_999:
+                wrong.append((k, round(float(np.linalg.norm(err[:3])))))
+    assert not wrong, f"{len(wrong)} TRACKING estimates outside their 99.9 % ellipsoid: (ping, metres off) {wrong[:5]}"

@@ -276,6 +276,24 @@ def test_a_dead_reckoned_estimate_is_homed_on_whatever_its_std():
     assert lost.reason.startswith("homing") and lost.speed == pytest.approx(3.0)
 
 
+@pytest.mark.parametrize("now,estimate_time", [(math.inf, 0.0), (10.0, math.nan), (-math.inf, 0.0)])
+def test_a_non_finite_age_leaves_nothing_to_home_on(now, estimate_time):
+    """The safe pattern circles, with finite commands, when the estimate cannot be predicted
+    to now (review: now = inf gave a NaN turn rate)."""
+    x_hat = np.array([300.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    planner = Planner(PlannerConfig())
+    plan = planner.safe(np.zeros(4), "x", home_on=x_hat, now=now, estimate_time=estimate_time, dead_reckoned=True)
+    assert not plan.reason.startswith("homing") and not planner.homing
+    assert math.isfinite(plan.speed) and math.isfinite(plan.turn_rate)
+    assert (plan.speed, plan.turn_rate) == (PlannerConfig().safe_speed, PlannerConfig().safe_turn_rate)
+
+
+@pytest.mark.parametrize("home_on", [np.zeros(3), np.zeros((2, 6))])
+def test_home_on_of_the_wrong_shape_is_refused_with_a_message(home_on):
+    with pytest.raises(ValueError, match="home_on must be an estimate"):
+        Planner(PlannerConfig()).safe(np.zeros(4), "x", home_on=home_on)
+
+
 @pytest.mark.parametrize("mode", ["linear_follow", "sin_follow_1"])
 def test_a_follower_far_behind_catches_up_then_follows(mode):
     # 430 m from the AUV, heading away: beyond follow_catch_up_range the follower closes at the

@@ -69,12 +69,26 @@ def test_setup_refuses_missing_prerequisite(tmp_path, missing, message):
     assert "CMake Error" not in result.stderr
 
 
+def _sources_newer_than_the_build():
+    stamp = REPO / "ros2_ws" / "install" / ".sources.sha256"
+    if not stamp.exists():
+        return ["(no build stamp)"]
+    built = stamp.stat().st_mtime
+    newer = []
+    for folder, _, files in os.walk(REPO / "ros2_ws" / "src", followlinks=True):
+        if "__pycache__" not in folder:
+            newer += [os.path.join(folder, f) for f in files if os.stat(os.path.join(folder, f)).st_mtime > built]
+    return newer
+
+
 def test_setup_rerun_does_nothing_already_done():
+    # A rerun on stale sources would rebuild the install space under the tests running beside
+    # this one: refuse instead.
+    stale = _sources_newer_than_the_build()
+    assert not stale, f"sources changed since the last setup (run scripts/setup.sh first): {stale[:3]}"
     result = subprocess.run(["/bin/bash", str(SETUP)], capture_output=True, text=True, timeout=600,
                             env={**os.environ})
     assert result.returncode == 0, result.stderr
     assert "venv packages up to date" in result.stdout
     assert "CMake path fix already applied" in result.stdout
-    # (Fails where a source changed since the last setup: the tests would then run a stale
-    # install space; run scripts/setup.sh first.)
     assert "workspace up to date" in result.stdout, result.stdout

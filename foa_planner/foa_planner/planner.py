@@ -37,6 +37,7 @@ from typing import Optional
 
 import numpy as np
 
+from foa_model.state_layout import STATE_DIM
 from foa_planner import prediction
 from foa_planner.cost import CostConfig, TrajectoryCost, predict_covariance, predict_usv, usable_covariance, wrap
 from foa_planner.pso import PsoConfig
@@ -150,10 +151,14 @@ class Planner:
         usv_state = np.asarray(usv_state, dtype=float)
         speed, turn = cfg.safe_speed, cfg.safe_turn_rate
         x_hat = None if home_on is None or cfg.mode == "straight" else np.asarray(home_on, dtype=float)
+        if x_hat is not None and x_hat.shape != (STATE_DIM,):
+            raise ValueError(f"home_on must be an estimate [x y z vx vy vz], got shape {x_hat.shape}")
+        turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
+        if x_hat is not None and estimate_time is not None and now is not None and estimate_time != now:
+            elapsed = now - estimate_time
+            # (a non-finite elapsed time leaves nothing to home on: the pattern circles)
+            x_hat = prediction.predict_auv(x_hat, turn_rate, [elapsed])[0] if math.isfinite(elapsed) else None
         if x_hat is not None and np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state)):
-            turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
-            if estimate_time is not None and now is not None and estimate_time != now:
-                x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
             std = float(home_std) if math.isfinite(home_std) and home_std > 0 else 0.0
             factor = 0.0 if dead_reckoned else HOMING_STD_FACTOR
