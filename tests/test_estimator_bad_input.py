@@ -155,6 +155,33 @@ def test_gap_grows_covariance_degrades_then_recovers():
     assert np.linalg.norm(after[-1].x[:3] - truth[-1][:3]) < 1.0
 
 
+def test_out_of_order_at_the_end_of_the_batch_phase_gives_the_in_order_track():
+    """Two FOAs swapped around the one that ends the batch phase: the later one ends it first,
+    the older one takes it back (the roll-back restores the batch, and the depth reports it
+    needs are still held): the same state as in order (review: the batch phase restarted from
+    two FOAs, 1.8 m off)."""
+    foas, depths, _ = Scenario(steps=60, seed=8, usv_pattern="orbit", foa_noise=True, sound_speed_std=1.0,
+                               gps_position_std=0.5, gps_velocity_std=0.02, depth_loss=0.2).run()
+    in_order = FoaTracker(EstimatorConfig())
+    end = None
+    for k, foa in enumerate(foas):
+        was_batch = in_order.state.batch
+        feed(in_order, [foa], [d for d in depths if d.sequence == foa.sequence])
+        if was_batch and not in_order.state.batch and end is None:
+            end = k
+    assert end is not None, "the batch phase never ended"
+    for k in (end - 1, end):
+        order = list(range(len(foas)))
+        order[k], order[k + 1] = order[k + 1], order[k]
+        shuffled = FoaTracker(EstimatorConfig())
+        feed(shuffled, [foas[i] for i in order], depths)
+        assert shuffled.counters["foa_out_of_order_reprocessed"] == 1
+        np.testing.assert_allclose(shuffled.state.hypotheses[0].x, in_order.state.hypotheses[0].x, rtol=0, atol=1e-9,
+                                   err_msg=f"FOAs {k} and {k + 1} swapped")
+        np.testing.assert_allclose(shuffled.state.hypotheses[0].P, in_order.state.hypotheses[0].P, rtol=1e-9,
+                                   atol=1e-15)
+
+
 def test_out_of_order_over_a_long_run_gives_the_in_order_track():
     """Neighbours swapped every 7th ping over 250 FOAs (default IMM, the batch check running):
     the same final track, batch-check record and schedule as in order."""

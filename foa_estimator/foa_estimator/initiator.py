@@ -470,9 +470,7 @@ class FoaInitiator:
             if any(self._same_mode(x[:STATE_DIM], h) for h in hypotheses):
                 continue
             if len(x) > STATE_DIM:
-                hypotheses.append(GaussianHypothesis(x[:STATE_DIM].copy(), P[:STATE_DIM, :STATE_DIM].copy(),
-                                                     -0.5 * chi, turn_state=x, turn_covariance=P,
-                                                     turn_log_ratio=ratio))
+                hypotheses.append(GaussianHypothesis.of_turn(x, P, -0.5 * chi, ratio))
             else:
                 hypotheses.append(GaussianHypothesis(x, P, -0.5 * chi))
             self.counters["init_trimmed_foa"] += trimmed

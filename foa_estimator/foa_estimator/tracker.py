@@ -197,7 +197,10 @@ class FoaTracker:
         self.depths.sort(key=lambda d: d.time)
         # Keep what any window or batch may still use; what is kept must not depend on when a
         # report arrived, only on the FOAs held.
-        held = self._held_times() + [o.time for o in self._batch]
+        # (a batch a roll-back could restore counts too: the batch phase may end on an FOA that
+        # an older one arriving later takes back)
+        held = self._held_times() + [o.time for o in self._batch] + [o.time for side in self._side_snapshots
+                                                                      for o in side[1][:1]]
         kept = [d for d in self.depths if d.time >= min(held) - 60.0] if held else self.depths
         kept = kept[-500:]
         if len(kept) < len(self.depths):
@@ -272,12 +275,13 @@ class FoaTracker:
         self.state = self.snapshots[index]
         del self.window[index:]
         del self.snapshots[index:]
-        self._batch = [b for b in self._batch if not any(b is o for o in later)]
         # The bookkeeping outside the state goes back too (the batch check's record and schedule,
-        # the stamps of the ping interval): processed again below, the later FOAs would be in it
-        # twice and the result would depend on the order the FOAs arrived in.
+        # the stamps of the ping interval, the initial batch: a batch phase that ended on a later
+        # FOA resumes with its batch): processed again below, the later FOAs would be in it
+        # twice, or the batch lost, and the result would depend on the order the FOAs arrived in.
         self._restore_side(self._side_snapshots[index])
         del self._side_snapshots[index:]
+        self._batch = [b for b in self._batch if not any(b is o for o in later)]
         result = self._process(obs)
         for o in later:
             if self.state.initialised:
@@ -286,11 +290,11 @@ class FoaTracker:
 
     # ---- one FOA on the track -----------------------------------------------------------
     def _side(self) -> tuple:
-        return self._since_check, tuple(self._recent), tuple(self._turning), tuple(self._stamps)
+        return self._since_check, tuple(self._batch), tuple(self._recent), tuple(self._turning), tuple(self._stamps)
 
     def _restore_side(self, side: tuple) -> None:
-        self._since_check = side[0]
-        for store, items in zip((self._recent, self._turning, self._stamps), side[1:]):
+        self._since_check, self._batch = side[0], list(side[1])
+        for store, items in zip((self._recent, self._turning, self._stamps), side[2:]):
             store.clear()
             store.extend(items)
 
@@ -658,8 +662,7 @@ class FoaTracker:
             if h.turn_state is not None:
                 x7, P7 = compiled.ct_predict(h.turn_state, h.turn_covariance, obs.time - state.time,
                                              cfg.accel_noise_variance, max(cfg.imm_turn_rate_noises, default=0.0))
-                predicted.append(GaussianHypothesis(x7[:6].copy(), P7[:6, :6].copy(), h.log_weight, turn_state=x7,
-                                                    turn_covariance=P7, turn_log_ratio=h.turn_log_ratio))
+                predicted.append(GaussianHypothesis.of_turn(x7, P7, h.log_weight, h.turn_log_ratio))
                 continue
             x, P = compiled.cv_predict(h.x, h.P, obs.time - state.time, cfg.accel_noise_variance)
             predicted.append(GaussianHypothesis(x, P, h.log_weight))

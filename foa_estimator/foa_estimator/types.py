@@ -73,6 +73,14 @@ class GaussianHypothesis:
     turn_covariance: Optional[np.ndarray] = None
     turn_log_ratio: float = 0.0
 
+    @classmethod
+    def of_turn(cls, turn_state, turn_covariance, log_weight: float = 0.0, turn_log_ratio: float = 0.0):
+        """A mode from a coordinated-turn fit or prediction: its 7 states and (7, 7) covariance,
+        the six states' part as x and P."""
+        turn_state, turn_covariance = np.asarray(turn_state, dtype=float), np.asarray(turn_covariance, dtype=float)
+        return cls(turn_state[:6].copy(), turn_covariance[:6, :6].copy(), log_weight, turn_state=turn_state,
+                   turn_covariance=turn_covariance, turn_log_ratio=turn_log_ratio)
+
     def __post_init__(self):
         if np.shape(self.x) != (6,) or np.shape(self.P) != (6, 6):
             raise ValueError(f"a hypothesis needs x (6,) and P (6, 6), got {np.shape(self.x)}, {np.shape(self.P)}")

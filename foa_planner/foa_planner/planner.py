@@ -126,8 +126,7 @@ class Planner:
         self._rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0x504C414E]))
         self._previous: Optional[np.ndarray] = None
         self._in_force: Optional[tuple] = None     # the last command issued (speed, turn rate)
-        self.approaching = False                   # the approach phase is engaged
-        self.catching_up = False                   # a follower is closing beyond follow_catch_up_range
+        self.closing_in = False                    # the approach phase, or a follower's catch-up, is engaged
         self.homing = False                        # the safe pattern is homing on an uncertain estimate
 
     def reference_speed(self, x_hat) -> float:
@@ -236,21 +235,15 @@ class Planner:
                                  usv_velocity_cov=usv_velocity_cov)
         mode = cfg.mode
         iterations = evaluations = 0
-        if cfg.mode == "optimized" and self._approach(x_hat, usv_state):
+        engaged, separation, engage, release = self._close_in(x_hat, usv_state)
+        if engaged:
             mode = APPROACH
-            separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
             speed = self._approach_speed(v_bar)
             inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
             self._previous = None
-            reason = (f"approach: USV {separation:.0f} m from the AUV (engages beyond {cfg.approach_range:g} m, "
-                      f"releases within {cfg.approach_release_range:g} m)")
-        elif cfg.mode != "optimized" and cfg.mode != "straight" and self._catch_up(x_hat, usv_state):
-            mode = APPROACH
-            separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-            speed = self._approach_speed(v_bar)
-            inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
-            reason = (f"catch-up: {cfg.mode} USV {separation:.0f} m from the AUV (engages beyond "
-                      f"{cfg.follow_catch_up_range:g} m, releases within {cfg.approach_range:g} m)")
+            what = "approach: USV" if cfg.mode == "optimized" else f"catch-up: {cfg.mode} USV"
+            reason = (f"{what} {separation:.0f} m from the AUV (engages beyond {engage:g} m, "
+                      f"releases within {release:g} m)")
         elif cfg.mode == "optimized":
             lower = np.tile([cfg.lower_speed_fraction * v_bar, -cfg.max_turn_rate], K)
             upper = np.tile([v_bar, cfg.max_turn_rate], K)
@@ -282,24 +275,22 @@ class Planner:
         cfg = self.config
         return min(max(cfg.approach_speed, v_bar), cfg.max_speed)
 
-    def _approach(self, x_hat, usv_state) -> bool:
-        """Whether the approach phase is engaged this step (with hysteresis)."""
+    def _close_in(self, x_hat, usv_state):
+        """(engaged, separation, engage range, release range) of the closing phase this step,
+        with hysteresis: the optimized planner's approach phase (beyond approach_range, until
+        within approach_release_range) or a follower's catch-up (beyond follow_catch_up_range,
+        until within approach_range or it); never for the straight baseline."""
         cfg = self.config
         separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-        if self.approaching:
-            self.approaching = separation > cfg.approach_release_range
+        if cfg.mode == "optimized":
+            engage, release = cfg.approach_range, cfg.approach_release_range
+        elif cfg.mode != "straight":
+            engage = cfg.follow_catch_up_range
+            release = min(cfg.approach_range, cfg.follow_catch_up_range)
         else:
-            self.approaching = separation > cfg.approach_range
-        return self.approaching
-
-    def _catch_up(self, x_hat, usv_state) -> bool:
-        """Whether a follower's catch-up is engaged this step: beyond follow_catch_up_range,
-        until within approach_range."""
-        cfg = self.config
-        separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
-        limit = min(cfg.approach_range, cfg.follow_catch_up_range) if self.catching_up else cfg.follow_catch_up_range
-        self.catching_up = separation > limit
-        return self.catching_up
+            return False, separation, math.inf, math.inf
+        self.closing_in = separation > (release if self.closing_in else engage)
+        return self.closing_in, separation, engage, release
 
     def _approach_input(self, x_hat, usv_state, speed, turn_rate):
         """[speed, turn rate] straight at the meeting point: the AUV predicted (at its turn
