@@ -111,4 +111,4 @@ if ! python "$ROOT/scripts/compile_kernels.py" > "$WS/log/latest_compile_kernels
 fi
 echo "$src_hash" > "$kernel_stamp"
 say "$(tail -n 1 "$WS/log/latest_compile_kernels.txt")"
-say "ready: source ros2_ws/env.sh to use it"
+say "ready: source ros2_ws/env.sh to use it (set-up took ${SECONDS} s)"
