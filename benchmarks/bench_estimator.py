@@ -209,13 +209,18 @@ def main():
         import rclpy
         from rclpy.context import Context
 
-        context = Context()
-        rclpy.init(context=context, domain_id=101)
-        try:
-            foreign_accuracy(range(100, 100 + args.seeds), context)
-            fault_recovery(context)
-        finally:
-            rclpy.try_shutdown(context=context)
+        from foa_common.isolation import lease_domain
+
+        # (a domain of its own, leased as foa run leases one: another graph on this machine
+        # neither sees nor disturbs it)
+        with lease_domain() as lease:
+            context = Context()
+            rclpy.init(context=context, domain_id=lease.domain_id)
+            try:
+                foreign_accuracy(range(100, 100 + args.seeds), context)
+                fault_recovery(context)
+            finally:
+                rclpy.try_shutdown(context=context)
     baseline = None
     for method in METHODS:
         t, foas, _ = update_times(method)

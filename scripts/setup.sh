@@ -70,11 +70,18 @@ fi
 # shellcheck source=../ros2_ws/env.sh
 FOA_ENV_QUIET=1 source "$WS/env.sh"
 # colcon reruns every ament_python package's setup.py even when nothing changed (~30 s here):
-# skip the build when the sources and the pinned packages are those of the last build.
+# skip the build when the sources and the pinned packages are those of the last build, and the
+# install space is still what that build wrote (a package or module deleted or edited there
+# since is rebuilt).
 build_hash=$( { echo "$req_hash"; cd "$WS/src" && find -L . -type f ! -path '*/__pycache__/*' ! -name '*.pyc' \
                ! -path '*.egg-info/*' -print0 | LC_ALL=C sort -z | xargs -0 sha256sum; } | sha256sum | awk '{print $1}')
+installed_hash() {
+  [ -d "$WS/install" ] || { echo none; return; }
+  (cd "$WS/install" && find . -type f \( -name '*.py' -o -name 'package.xml' -o -name '*.so' \) \
+     ! -path '*/__pycache__/*' -print0 | LC_ALL=C sort -z | xargs -0 -r sha256sum) | sha256sum | awk '{print $1}'
+}
 build_stamp="$WS/install/.sources.sha256"
-if [ -f "$WS/install/local_setup.bash" ] && [ "$(cat "$build_stamp" 2>/dev/null)" = "$build_hash" ]; then
+if [ -f "$WS/install/local_setup.bash" ] && [ "$(cat "$build_stamp" 2>/dev/null)" = "$build_hash $(installed_hash)" ]; then
   say "workspace up to date (sources unchanged since its last build)"
 else
   say "building the workspace with colcon (incremental)"
@@ -86,7 +93,7 @@ else
     tail -n 40 "$WS/log/latest_setup_build.txt" >&2 || true
     die "colcon build failed; full log: ros2_ws/log/latest_setup_build.txt. Re-running scripts/setup.sh resumes the build."
   fi
-  echo "$build_hash" > "$build_stamp"
+  echo "$build_hash $(installed_hash)" > "$build_stamp"
   say "workspace built"
 fi
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from foa_planner.cost import CostConfig, wrap
-from foa_planner.planner import APPROACH, Planner, PlannerConfig
+from foa_planner.planner import APPROACH, SAFE, Planner, PlannerConfig
 from foa_planner.pso import PsoConfig
 
 T0 = 3.0
@@ -313,3 +313,47 @@ def test_a_follower_far_behind_catches_up_then_follows(mode):
 def test_the_catch_up_range_must_be_positive():
     with pytest.raises(ValueError, match="follow_catch_up_range"):
         PlannerConfig(follow_catch_up_range=0.0).validate()
+
+
+@pytest.mark.parametrize("catch_up", [RELEASE - 10.0, RANGE - 10.0, RANGE])
+def test_a_catch_up_range_within_the_approach_range_keeps_a_hysteresis(catch_up):
+    """A catch-up range not beyond approach_range releases within approach_release_range and
+    half the catch-up range, so a separation jittering around it does not flip the mode every
+    step (review: engage = release flipped 14-35 times in 30-60 steps)."""
+    planner = Planner(PlannerConfig(mode="linear_follow", follow_catch_up_range=catch_up))
+    x_hat = np.array([0.0, 0.0, -100.0, 1.0, 0.0, 0.0])
+    rng = np.random.default_rng(3)
+    modes = []
+    for k in range(60):
+        separation = catch_up + 5.0 if k < 5 else catch_up + rng.uniform(-1.0, 1.0)
+        usv = np.array([-separation, 0.0, 0.0, 0.0])
+        past_p = np.array([usv[:3] - (7 - i) * np.array([3.0, 0.0, 0.0]) for i in range(7)])
+        modes.append(planner.step(x_hat, usv, past_p, np.tile([1.0, 0.0, 0.0], (7, 1)), 3.0 * k).mode)
+    flips = sum(a != b for a, b in zip(modes, modes[1:]))
+    assert modes[0] == APPROACH and flips <= 1, f"{flips} mode changes"
+
+
+@pytest.mark.parametrize("mode", ["optimized", "linear_follow", "sin_follow_2"])
+@pytest.mark.parametrize("now,estimate_time", [(math.inf, 0.0), (0.0, math.inf), (0.0, -math.inf), (0.0, math.nan)])
+def test_step_with_a_non_finite_estimate_age_circles_with_finite_commands(mode, now, estimate_time):
+    """(review: the estimate predicted over an infinite age gave a NaN turn rate)"""
+    x_hat = np.array([300.0, 0.0, -100.0, 2.0, 0.0, 0.0])
+    usv = np.zeros(4)
+    past_p = np.array([usv[:3] - (7 - i) * np.array([6.0, 0.0, 0.0]) for i in range(7)])
+    plan = Planner(PlannerConfig(mode=mode)).step(x_hat, usv, past_p, np.tile([2.0, 0.0, 0.0], (7, 1)), now,
+                                                  estimate_time=estimate_time)
+    assert math.isfinite(plan.speed) and math.isfinite(plan.turn_rate) and np.all(np.isfinite(plan.path))
+    assert plan.mode == SAFE, plan.reason
+
+
+def test_wrong_shapes_are_refused_with_a_message():
+    planner = Planner(PlannerConfig())
+    past_p, past_v = np.zeros((7, 3)), np.tile([2.0, 0.0, 0.0], (7, 1))
+    with pytest.raises(ValueError, match="usv_state"):
+        planner.safe(np.zeros(3), "x")
+    with pytest.raises(ValueError, match="usv_state"):
+        planner.step(np.zeros(6), np.zeros(3), past_p, past_v, 0.0)
+    with pytest.raises(ValueError, match="x_hat"):
+        planner.step(np.zeros(3), np.zeros(4), past_p, past_v, 0.0)
+    # A turn rate of None (no estimate's rate) is 0.
+    assert math.isfinite(planner.safe(np.zeros(4), "x", turn_rate=None).turn_rate)

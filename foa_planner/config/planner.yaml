@@ -68,7 +68,7 @@ planner:
     # basis: eq. 22's 1.15 x the AUV's speed leaves a follower ~0.1 m/s after the USV heading
     # noise; without it LinearFollow ended 664 m behind over 2 h of case 1
     # (benchmarks/bench_long_run.py)
-    follow_catch_up_range: 200.0  # linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (1e7: never, the paper's followers) [m] (> 0, <= 10000000)
+    follow_catch_up_range: 200.0  # linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (where this is not beyond approach_range: within approach_release_range and half this) (1e7: never, the paper's followers) [m] (> 0, <= 10000000)
     datum: [36.8, -121.9, 0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["estimator", "usv_sim"]  # lockstep participants whose outputs this node reads

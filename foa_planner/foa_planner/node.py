@@ -84,7 +84,7 @@ PARAMS = (
           basis="1.5x the AUV's 2 m/s: closes ~0.7-1 m/s, within usv_sim's 4 m/s limit; eq. 22's 2.3 m/s closes 0.1-0.3 m/s"),
     Param("approach_max_lead", 60.0, "the approach aims where the AUV will be when the USV gets there, at most this far ahead", "s", low=0.0, high=1e5,
           basis="a straight leg's minute; a turning AUV's prediction is not worth more"),
-    Param("follow_catch_up_range", 200.0, "linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (1e7: never, the paper's followers)", "m", low=0.0, high=1e7, low_exclusive=True,
+    Param("follow_catch_up_range", 200.0, "linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (where this is not beyond approach_range: within approach_release_range and half this) (1e7: never, the paper's followers)", "m", low=0.0, high=1e7, low_exclusive=True,
           basis="eq. 22's 1.15 x the AUV's speed leaves a follower ~0.1 m/s after the USV heading noise; without it LinearFollow ended 664 m behind over 2 h of case 1 (benchmarks/bench_long_run.py)"),
     Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),

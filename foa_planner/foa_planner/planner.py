@@ -119,6 +119,19 @@ class Plan:
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
+def _usv_state(usv_state) -> np.ndarray:
+    """The USV state [x y z psi] (enu [m], heading [rad]) as floats, or a ValueError."""
+    state = np.asarray(usv_state, dtype=float)
+    if state.shape != (4,):
+        raise ValueError(f"usv_state must be [x y z psi], got shape {state.shape}")
+    return state
+
+
+def _metres(distance: float) -> str:
+    """A distance for a reason text: whole metres, or 3 digits where it is absurdly far."""
+    return f"{distance:.0f}" if abs(distance) < 1e6 else f"{distance:.3g}"
+
+
 class Planner:
     def __init__(self, config: PlannerConfig = PlannerConfig()):
         config.validate()
@@ -147,12 +160,12 @@ class Planner:
         homing beyond approach_range, released within approach_release_range."""
         self._previous = None
         cfg = self.config
-        usv_state = np.asarray(usv_state, dtype=float)
+        usv_state = _usv_state(usv_state)
         speed, turn = cfg.safe_speed, cfg.safe_turn_rate
         x_hat = None if home_on is None or cfg.mode == "straight" else np.asarray(home_on, dtype=float)
         if x_hat is not None and x_hat.shape != (STATE_DIM,):
             raise ValueError(f"home_on must be an estimate [x y z vx vy vz], got shape {x_hat.shape}")
-        turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
+        turn_rate = float(turn_rate) if turn_rate is not None and math.isfinite(turn_rate) else 0.0
         if x_hat is not None and estimate_time is not None and now is not None and estimate_time != now:
             elapsed = now - estimate_time
             # (a non-finite elapsed time leaves nothing to home on: the pattern circles)
@@ -168,7 +181,7 @@ class Planner:
                 speed = self._approach_speed(self.reference_speed(x_hat))
                 speed, turn = (float(v) for v in self._approach_input(x_hat, usv_state, speed, turn_rate))
                 what = "the dead-reckoned last estimate" if dead_reckoned else "an estimate too uncertain to plan from"
-                reason = (f"homing: USV {separation:.0f} m from {what} "
+                reason = (f"homing: USV {_metres(separation)} m from {what} "
                           f"(releases within {release:.0f} m: approach_release_range or 2 std); {reason}")
         else:
             self.homing = False
@@ -204,7 +217,9 @@ class Planner:
         predicted from there to now; usv_position_cov / usv_velocity_cov: the GPS covariances
         (3, 3) in the FOA variance (default: the cost config's)."""
         x_hat = np.asarray(x_hat, dtype=float)
-        usv_state = np.asarray(usv_state, dtype=float)
+        usv_state = _usv_state(usv_state)
+        if x_hat.shape != (STATE_DIM,):
+            raise ValueError(f"x_hat must be an estimate [x y z vx vy vz], got shape {x_hat.shape}")
         if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
             return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
         cfg = self.config
@@ -221,7 +236,11 @@ class Planner:
             reason = "no usable estimate covariance: windowed CRLB this step"
         if estimate_time is not None and estimate_time != now:
             dt = now - estimate_time
+            if not math.isfinite(dt):
+                return self.safe(usv_state, f"the estimate cannot be predicted to now (age {dt})")
             x_hat = prediction.predict_auv(x_hat, turn_rate, [dt])[0]
+            if not np.all(np.isfinite(x_hat)):
+                return self.safe(usv_state, f"the estimate predicted over {dt:.3g} s is not finite")
             if covariance is not None:
                 covariance = predict_covariance(covariance, dt, turn_rate, cost_cfg.process_noise_variance)
         if cfg.command_latency_steps and self._in_force is not None:
@@ -242,7 +261,7 @@ class Planner:
             inputs = np.tile(self._approach_input(x_hat, usv_state, speed, turn_rate), (K, 1))
             self._previous = None
             what = "approach: USV" if cfg.mode == "optimized" else f"catch-up: {cfg.mode} USV"
-            reason = (f"{what} {separation:.0f} m from the AUV (engages beyond {engage:g} m, "
+            reason = (f"{what} {_metres(separation)} m from the AUV (engages beyond {engage:g} m, "
                       f"releases within {release:g} m)")
         elif cfg.mode == "optimized":
             lower = np.tile([cfg.lower_speed_fraction * v_bar, -cfg.max_turn_rate], K)
@@ -279,14 +298,19 @@ class Planner:
         """(engaged, separation, engage range, release range) of the closing phase this step,
         with hysteresis: the optimized planner's approach phase (beyond approach_range, until
         within approach_release_range) or a follower's catch-up (beyond follow_catch_up_range,
-        until within approach_range or it); never for the straight baseline."""
+        until within approach_range, or, where the catch-up range is not beyond approach_range,
+        within approach_release_range and half the catch-up range); never for the straight
+        baseline."""
         cfg = self.config
         separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
         if cfg.mode == "optimized":
             engage, release = cfg.approach_range, cfg.approach_release_range
         elif cfg.mode != "straight":
             engage = cfg.follow_catch_up_range
-            release = min(cfg.approach_range, cfg.follow_catch_up_range)
+            # (always below the engage range: equal, a separation jittering around it flips the
+            # mode every step)
+            release = cfg.approach_range if engage > cfg.approach_range else min(cfg.approach_release_range,
+                                                                                 0.5 * engage)
         else:
             return False, separation, math.inf, math.inf
         self.closing_in = separation > (release if self.closing_in else engage)
