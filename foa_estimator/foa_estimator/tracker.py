@@ -31,7 +31,7 @@ import math
 import statistics
 from collections import Counter, deque
 from dataclasses import dataclass, replace
-from typing import List, Optional, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 from scipy.stats import chi2
@@ -65,6 +65,17 @@ class TrackState:
     @property
     def initialised(self) -> bool:
         return bool(self.hypotheses)
+
+
+class _Side(NamedTuple):
+    """The tracker's bookkeeping outside TrackState at one FOA of the window, which a roll-back
+    for an out-of-order FOA restores with the state."""
+
+    since_check: int        # FOAs since the batch check last ran
+    batch: tuple            # the initial batch (the batch phase's FOAs)
+    recent: tuple           # the batch check's record of recent FOAs
+    turning: tuple          # ... and the track's |turn rate| at each of them
+    stamps: tuple           # FOA stamps of the ping interval
 
 
 def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
@@ -199,8 +210,8 @@ class FoaTracker:
         # report arrived, only on the FOAs held.
         # (a batch a roll-back could restore counts too: the batch phase may end on an FOA that
         # an older one arriving later takes back)
-        held = self._held_times() + [o.time for o in self._batch] + [o.time for side in self._side_snapshots
-                                                                      for o in side[1][:1]]
+        held = self._held_times() + [o.time for o in self._batch] + [side.batch[0].time for side in self._side_snapshots
+                                                                      if side.batch]
         kept = [d for d in self.depths if d.time >= min(held) - 60.0] if held else self.depths
         kept = kept[-500:]
         if len(kept) < len(self.depths):
@@ -289,12 +300,13 @@ class FoaTracker:
         return result
 
     # ---- one FOA on the track -----------------------------------------------------------
-    def _side(self) -> tuple:
-        return self._since_check, tuple(self._batch), tuple(self._recent), tuple(self._turning), tuple(self._stamps)
+    def _side(self) -> _Side:
+        return _Side(self._since_check, tuple(self._batch), tuple(self._recent), tuple(self._turning),
+                     tuple(self._stamps))
 
-    def _restore_side(self, side: tuple) -> None:
-        self._since_check, self._batch = side[0], list(side[1])
-        for store, items in zip((self._recent, self._turning, self._stamps), side[2:]):
+    def _restore_side(self, side: _Side) -> None:
+        self._since_check, self._batch = side.since_check, list(side.batch)
+        for store, items in zip((self._recent, self._turning, self._stamps), (side.recent, side.turning, side.stamps)):
             store.clear()
             store.extend(items)
 

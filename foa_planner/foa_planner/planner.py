@@ -77,7 +77,8 @@ class PlannerConfig:
     approach_speed: float = 3.0           # [m/s] (at least v_bar)
     approach_max_lead: float = 60.0       # [s] how far ahead of the AUV the approach aims at most
     # The followers (linear_follow, sin_follow_*) close in the same way beyond this [m] until
-    # within approach_range (or this, if nearer) (inf: never, the paper's followers). Eq. 22's 1.15 x the AUV's
+    # within approach_range (where this is not beyond approach_range: within
+    # approach_release_range and half this) (inf: never, the paper's followers). Eq. 22's 1.15 x the AUV's
     # speed leaves them ~0.1 m/s of margin after the USV's heading noise, and every spell of the
     # safe pattern costs the AUV's full speed: over 2 h of case 1 LinearFollow ended 664 m behind.
     follow_catch_up_range: float = 200.0
@@ -167,9 +168,9 @@ class Planner:
             raise ValueError(f"home_on must be an estimate [x y z vx vy vz], got shape {x_hat.shape}")
         turn_rate = float(turn_rate) if turn_rate is not None and math.isfinite(turn_rate) else 0.0
         if x_hat is not None and estimate_time is not None and now is not None and estimate_time != now:
-            elapsed = now - estimate_time
-            # (a non-finite elapsed time leaves nothing to home on: the pattern circles)
-            x_hat = prediction.predict_auv(x_hat, turn_rate, [elapsed])[0] if math.isfinite(elapsed) else None
+            x_hat = prediction.predict_auv(x_hat, turn_rate, [now - estimate_time])[0]
+        # (an estimate not finite once predicted, e.g. over a non-finite age, leaves nothing to
+        # home on: the pattern circles)
         if x_hat is not None and np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state)):
             separation = math.hypot(usv_state[0] - x_hat[0], usv_state[1] - x_hat[1])
             std = float(home_std) if math.isfinite(home_std) and home_std > 0 else 0.0
@@ -220,11 +221,17 @@ class Planner:
         usv_state = _usv_state(usv_state)
         if x_hat.shape != (STATE_DIM,):
             raise ValueError(f"x_hat must be an estimate [x y z vx vy vz], got shape {x_hat.shape}")
+        turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
+        dt = 0.0 if estimate_time is None or estimate_time == now else now - estimate_time
+        if dt != 0.0:
+            x_hat = prediction.predict_auv(x_hat, turn_rate, [dt])[0]
+        # (one check for a non-finite input and for a prediction that is not, e.g. over a
+        # non-finite age)
         if not (np.all(np.isfinite(x_hat)) and np.all(np.isfinite(usv_state))):
-            return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4), "non-finite estimate or USV state")
+            return self.safe(usv_state if np.all(np.isfinite(usv_state)) else np.zeros(4),
+                             "non-finite estimate or USV state" + (f" (estimate predicted over {dt:.3g} s)" if dt else ""))
         cfg = self.config
         self.homing = False
-        turn_rate = float(turn_rate) if math.isfinite(turn_rate) else 0.0
         reason = ""
         cost_cfg = cfg.cost
         if covariance is not None:
@@ -234,15 +241,8 @@ class Planner:
         if cost_cfg.kind == "posterior" and covariance is None:
             cost_cfg = dataclasses.replace(cost_cfg, kind="crlb")
             reason = "no usable estimate covariance: windowed CRLB this step"
-        if estimate_time is not None and estimate_time != now:
-            dt = now - estimate_time
-            if not math.isfinite(dt):
-                return self.safe(usv_state, f"the estimate cannot be predicted to now (age {dt})")
-            x_hat = prediction.predict_auv(x_hat, turn_rate, [dt])[0]
-            if not np.all(np.isfinite(x_hat)):
-                return self.safe(usv_state, f"the estimate predicted over {dt:.3g} s is not finite")
-            if covariance is not None:
-                covariance = predict_covariance(covariance, dt, turn_rate, cost_cfg.process_noise_variance)
+        if dt != 0.0 and covariance is not None:
+            covariance = predict_covariance(covariance, dt, turn_rate, cost_cfg.process_noise_variance)
         if cfg.command_latency_steps and self._in_force is not None:
             x_hat, covariance, usv_state, past_positions, past_velocities, now = self._ahead(
                 x_hat, covariance, usv_state, past_positions, past_velocities, usv_velocity, now, turn_rate)
