@@ -284,7 +284,7 @@ def _verdict(estimates: int, first_time: float, status_counts: dict) -> str:
 def cmd_replay(args) -> int:
     import pathlib
 
-    from foa_bringup.replay import play_at_rate
+    from foa_bringup.replay import ReplayError, play_at_rate
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
@@ -297,7 +297,11 @@ def cmd_replay(args) -> int:
         print("estimator parameters from the bag's run config: " + " ".join(f"{k}={v}" for k, v in from_bag.items()))
     if args.rate is not None:
         # For an estimator running elsewhere: the domain it is on (--domain-id or ROS_DOMAIN_ID).
-        played = play_at_rate(args.bag, args.rate, remaps, domain_id=args.domain_id)
+        try:
+            played = play_at_rate(args.bag, args.rate, remaps, domain_id=args.domain_id)
+        except ReplayError as exc:
+            print(f"foa replay: {exc}", file=sys.stderr)
+            return 1
         print(f"played {played} messages at {args.rate}x real time")
         return 0
     if not args.out:

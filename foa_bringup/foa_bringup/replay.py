@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
@@ -348,10 +349,14 @@ def write_csv(path, estimates):
                           repr(float(e.normalized_innovation_squared))])
 
 
-def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, match_timeout_s=10.0):
+def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, match_timeout_s=10.0,
+                 ack_timeout_s=30.0):
     """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording).
 
-    Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first."""
+    Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first, and at
+    the end up to ack_timeout_s for the subscribers to acknowledge every message: a reliable
+    writer that is destroyed drops what a slow reader has not yet taken. Returns the number of
+    messages published; raises ReplayError when some were not acknowledged in time."""
     import rclpy
     from rclpy.context import Context
 
@@ -382,7 +387,13 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
             clock.publish(tick)
             pubs[msg.topic].publish(deserialize_message(msg.raw, pubs[msg.topic].msg_type))
             played += 1
+        unacked = [p.topic_name for p in (*pubs.values(), clock)
+                   if p.get_subscription_count() > 0
+                   and not p.wait_for_all_acked(Duration(seconds=ack_timeout_s))]
         node.destroy_node()
+        if unacked:
+            raise ReplayError(f"played {played} messages, but within {ack_timeout_s:g} s the subscribers "
+                              f"did not acknowledge all of them on {', '.join(unacked)}")
         return played
     finally:
         rclpy.try_shutdown(context=context)
