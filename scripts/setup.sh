@@ -84,8 +84,11 @@ build_stamp="$WS/install/.sources.sha256"
 if [ -f "$WS/install/local_setup.bash" ] && [ "$(cat "$build_stamp" 2>/dev/null)" = "$build_hash $(installed_hash)" ]; then
   say "workspace up to date (sources unchanged since its last build)"
 else
-  say "building the workspace with colcon (incremental)"
-  rm -f "$build_stamp"
+  # (a build into an empty build/ and install/ is a clean one: the record of it spares
+  # tests/test_workspace_setup.py a second clean build of the same sources)
+  if [ -d "$WS/build" ] || [ -d "$WS/install" ]; then clean_build=no; else clean_build=yes; fi
+  say "building the workspace with colcon ($([ "$clean_build" = yes ] && echo "from a clean tree" || echo incremental))"
+  rm -f "$build_stamp" "$WS/install/.clean_build.sha256"
   cd "$WS"; mkdir -p "$WS/log"
   if ! colcon build --event-handlers console_cohesion- summary- status- \
         --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
@@ -94,6 +97,7 @@ else
     die "colcon build failed; full log: ros2_ws/log/latest_setup_build.txt. Re-running scripts/setup.sh resumes the build."
   fi
   echo "$build_hash $(installed_hash)" > "$build_stamp"
+  if [ "$clean_build" = yes ]; then echo "$build_hash" > "$WS/install/.clean_build.sha256"; fi
   say "workspace built"
 fi
 

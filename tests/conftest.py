@@ -45,6 +45,19 @@ os.environ["ROS_DOMAIN_ID"] = str(_test_domain_id())
 TEST_DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
 
 
+# The modules that take longest (tens of seconds each here), longest first. pytest-xdist hands
+# whole modules (pytest.ini: --dist loadfile) to the workers in collection order: started first,
+# they keep both workers busy to the end instead of leaving one alone with a long module last.
+LONG_MODULES = ("test_estimator_foreign", "test_run_command", "test_isolation", "test_sweep", "test_kill",
+                "test_replay", "test_bad_input", "test_readme", "test_workspace_setup", "test_usv_disturbance",
+                "test_estimator_imm", "test_foxglove_view", "test_bag_info")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONG_MODULES)}
+    items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))     # stable: the rest keep their order
+
+
 def pytest_sessionstart(session):
     try:
         import foa_estimator

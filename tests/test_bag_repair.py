@@ -36,7 +36,8 @@ def uninterrupted(tmp_path):
     killed (each in a DDS domain of its own): (process, run folder, log file)."""
     run, log = tmp_path / "full", tmp_path / "full.log"
     with open(log, "w") as fh:
-        proc = subprocess.Popen(["foa", "run", "--steps", "400", "--seed", "2", "--out", str(run), "--no-progress",
+        # The killed run is killed after 4 chunks, some 20 steps in: 100 steps cover it.
+        proc = subprocess.Popen(["foa", "run", "--steps", "100", "--seed", "2", "--out", str(run), "--no-progress",
                                  "--no-figures"], stdout=fh, stderr=subprocess.STDOUT)
     yield proc, run, log
     if proc.poll() is None:
@@ -72,6 +73,7 @@ def test_killed_recorder_bag_is_repaired(tmp_path, uninterrupted):
     kept = canonical_messages(repaired)
     # Same messages as the uninterrupted run's first part (compared as sets by time: a bag is read in log-time order).
     cut = max(t for _, t, _ in kept)
+    assert cut < max(t for _, t, _ in reference), "the reference run ended before the killed run was killed"
     early = [m for m in reference if m[1] < cut - 10 ** 10]    # everything older than 10 s before the cut
     assert set(early) <= set(kept)
     assert set(kept) <= set(reference)

@@ -48,6 +48,15 @@ def test_sweep_killed_and_resumed_equals_uninterrupted_dask_sweep(tmp_path):
     for fig in ("fig6_ae_over_time.png", "fig7_mas_matr.png", "fig8_rmse.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000
 
+    # `foa report SWEEP` writes SWEEP/results.md beside SWEEP/figures (was: SameFileError), and a
+    # claim about a trajectory the sweep did not run is "not testable", not "does not hold".
+    report = subprocess.run(["foa", "report", str(out)], capture_output=True, text=True, timeout=120)
+    assert report.returncode == 0, report.stdout + report.stderr
+    text = (out / "results.md").read_text()
+    claim = next(line for line in text.splitlines() if "Optimized has the lowest position and velocity RMSE" in line)
+    assert "not testable" in claim and "does not hold" not in claim, claim
+    assert (out / "figures" / "fig8_rmse.png").stat().st_size > 10_000
+
     # The report states the Monte Carlo size and judges the claims from these rows.
     page = tmp_path / "docs" / "results.md"
     report = subprocess.run(["foa", "report", str(out), "--out", str(page)], capture_output=True, text=True,
@@ -108,19 +117,3 @@ def test_planner_cost_comparison_is_planned_swept_and_reported(tmp_path):
     assert "the paper's windowed CRLB against the posterior" in text
     row = next(line for line in text.splitlines() if line.startswith("| case1 |"))
     assert row.count("|") == 6 and "/2 |" in row, row
-
-
-def test_report_default_out_shares_the_sweeps_figures_and_says_what_is_not_testable(tmp_path):
-    # `foa report SWEEP` writes SWEEP/results.md beside SWEEP/figures (was: SameFileError), and a
-    # claim about a trajectory the sweep did not run is "not testable", not "does not hold".
-    out = tmp_path / "sw"
-    run = subprocess.run(["foa", "sweep", "--out", str(out), "--study", "trajectories", "--cases", "case1", "--modes",
-                          "optimized", "straight", "--runs", "2", "--duration", "60", "--no-progress", "--workers", "2"],
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stdout + run.stderr
-    report = subprocess.run(["foa", "report", str(out)], capture_output=True, text=True, timeout=120)
-    assert report.returncode == 0, report.stdout + report.stderr
-    text = (out / "results.md").read_text()
-    claim = next(line for line in text.splitlines() if "LinearFollow has the largest position RMSE" in line)
-    assert "not testable" in claim and "does not hold" not in claim, claim
-    assert (out / "figures" / "fig8_rmse.png").stat().st_size > 10_000

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
-from scipy.stats import chi2
+from foa_estimator import chi_square as chi2
 
 from foa_estimator import imm
 from foa_estimator.config import EstimatorConfig

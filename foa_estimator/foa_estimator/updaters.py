@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.stats import chi2
+from foa_estimator import chi_square as chi2
 
 from foa_estimator.config import EstimatorConfig
 from foa_estimator.types import DepthObservation, FoaObservation

@@ -41,8 +41,13 @@ def window_states(x_u, dt) -> np.ndarray:
 def process_noise(dt: float, accel_variance: float) -> np.ndarray:
     """Q_u of eq. 6 for a step dt (|dt| used: the same uncertainty backwards)."""
     dt = abs(dt)
-    i3 = np.eye(3)
-    return accel_variance * np.block([[dt ** 4 / 4 * i3, dt ** 3 / 2 * i3], [dt ** 3 / 2 * i3, dt ** 2 * i3]])
+    # Filled in place, not with np.block (ten times slower; the initiator builds thousands).
+    q = np.zeros((STATE_DIM, STATE_DIM))
+    axes = np.arange(3)
+    q[axes, axes] = dt ** 4 / 4
+    q[axes, axes + 3] = q[axes + 3, axes] = dt ** 3 / 2
+    q[axes + 3, axes + 3] = dt ** 2
+    return accel_variance * q
 
 
 def accumulated_process_noise(times, accel_variance: float) -> np.ndarray:
