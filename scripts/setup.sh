@@ -106,9 +106,11 @@ fi
 # than the lockstep clock waits for a node (30 s), so a first `foa run` would stall. Compile them
 # into their cache now (seconds when it is warm).
 # numba's cache of a kernel is invalidated only by a change of the kernel's own file, not of a
-# kernel it calls in another file (imm.cycle inlines the updaters' and foa_model's kernels): when
-# any installed source changed since the last compile, drop every cached kernel first.
-src_hash=$(find "$WS/install" -name '*.py' -path '*site-packages*' -print0 | sort -z | xargs -0 cat | sha256sum | awk '{print $1}')
+# kernel it calls in another file (imm.cycle inlines the updaters' and foa_model's kernels), nor
+# of a module constant it reads: when any installed source of the packages with kernels changed
+# since the last compile, drop every cached kernel first.
+src_hash=$(for pkg in foa_model foa_estimator foa_planner; do find "$WS/install/$pkg" -name '*.py' -path '*site-packages*' -print0; done \
+           | sort -z | xargs -0 cat | sha256sum | awk '{print $1}')
 kernel_stamp="$WS/install/.numba_sources.sha256"
 if [ "$(cat "$kernel_stamp" 2>/dev/null)" != "$src_hash" ]; then
   find "$WS/install" \( -name '*.nbi' -o -name '*.nbc' \) -delete

@@ -45,12 +45,17 @@ os.environ["ROS_DOMAIN_ID"] = str(_test_domain_id())
 TEST_DOMAIN_ID = int(os.environ["ROS_DOMAIN_ID"])
 
 
-# The modules that take longest (tens of seconds each here), longest first. pytest-xdist hands
-# whole modules (pytest.ini: --dist loadfile) to the workers in collection order: started first,
-# they keep both workers busy to the end instead of leaving one alone with a long module last.
+# The modules that take longest (tens of seconds down to a few each, measured with
+# --durations=0), longest first. pytest-xdist hands whole modules (pytest.ini: --dist loadfile)
+# to the workers in collection order: started first, they keep both workers busy to the end
+# instead of leaving one alone with a long module last.
 LONG_MODULES = ("test_estimator_foreign", "test_run_command", "test_isolation", "test_sweep", "test_kill",
-                "test_replay", "test_bad_input", "test_readme", "test_workspace_setup", "test_usv_disturbance",
-                "test_estimator_imm", "test_foxglove_view", "test_bag_info")
+                "test_replay", "test_bad_input", "test_readme", "test_usv_disturbance", "test_estimator_imm",
+                "test_foxglove_view", "test_bag_info", "test_workspace_setup", "test_estimator_depth_clock",
+                "test_bag_repair", "test_fast_path", "test_estimator_bad_input", "test_closed_loop_stays_with_auv",
+                "test_estimator_batch_check", "test_estimator_consistency", "test_param_syntax", "test_node_help",
+                "test_jacobians", "test_estimator_turn_fit", "test_sim_parameters", "test_sim_multiprocess",
+                "test_estimator_convergence", "test_estimator_known_limits", "test_closed_loop_turning")
 
 
 def pytest_collection_modifyitems(session, config, items):

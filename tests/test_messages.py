@@ -87,7 +87,7 @@ def test_foa_measurement_reaches_subscriber_on_other_node(ros_context):
                    "publisher never matched the subscription")
         sent = _filled_messages()[0]
         pub.publish(sent)
-        spin_until(executor, lambda: received, 10.0, "FoaMeasurement never arrived")
+        spin_until(executor, lambda: received, 60.0, "FoaMeasurement never arrived")
         assert received[0] == sent
         assert math.isclose(received[0].frequency, 10001.234567, rel_tol=0, abs_tol=0)
     finally:

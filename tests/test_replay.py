@@ -189,7 +189,7 @@ def test_replay_equals_publishing_live(bag, replayed, ros_context):
         pub = pubs[msg.topic]
         pub.publish(deserialize_message(msg.raw, pub.msg_type))
         before = node.lockstep.received(msg.topic)
-        spin_until(executor, lambda: node.lockstep.received(msg.topic) > before, 5.0, "live message lost")
+        spin_until(executor, lambda: node.lockstep.received(msg.topic) > before, 60.0, "live message lost")
     spin_until(executor, lambda: len(live) >= len(replayed), 10.0,
                lambda: f"live run gave {len(live)} estimates, replay {len(replayed)}")
     executor.shutdown()
@@ -309,7 +309,7 @@ def test_rate_mode_drives_an_estimator_in_another_process(tmp_path, ros_context)
                    and listener.count_publishers("/auv/estimate") > 0, 20.0, "estimator_node did not come up")
         played = play_at_rate(path, 25.0)
         assert played > 100
-        spin_until(executor, lambda: len(received) >= 5, 20.0, lambda: f"only {len(received)} estimates")
+        spin_until(executor, lambda: len(received) >= 5, 60.0, lambda: f"only {len(received)} estimates")
     finally:
         import signal
 

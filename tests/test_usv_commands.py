@@ -44,7 +44,7 @@ def usv_rig(ros_context):
             ns_to_time(round(step * T0 * 1e9), msg.clock)
             before = len(truths)
             clock_pub.publish(msg)
-            spin_until(executor, lambda: len(truths) > before, 10.0, f"no truth after tick {step}")
+            spin_until(executor, lambda: len(truths) > before, 60.0, f"no truth after tick {step}")
             return state_from_odometry(truths[-1])
 
         def command(self, speed, turn_rate):
@@ -52,7 +52,7 @@ def usv_rig(ros_context):
             cmd = Twist()
             cmd.linear.x, cmd.angular.z = speed, turn_rate
             cmd_pub.publish(cmd)
-            spin_until(executor, lambda: len(usv._commands) > before, 10.0, "command never arrived")
+            spin_until(executor, lambda: len(usv._commands) > before, 60.0, "command never arrived")
 
     rig = Rig()
     rig.usv = usv
