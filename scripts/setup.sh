@@ -41,14 +41,19 @@ stamp="$VENV/.requirements.sha256"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$req_hash" ]; then
   say "installing pinned packages from requirements.txt (first time: about a minute)"
   rm -f "$stamp"
-  # --no-compile: byte-compiling all 258 packages took about half of the install here; Python
-  # compiles each module at its first import instead.
+  # --no-compile, then compileall on both cores: pip's byte-compiling of all 258 packages, one
+  # file at a time, took about half of the install here. Byte-compiled they must be: where
+  # PYTHONDONTWRITEBYTECODE is set (as on this machine), Python never writes a .pyc, and every
+  # process would compile numpy, scipy, numba and rclpy from source at each start (the test
+  # suite of a fresh clone took 461 s instead of 262 s so, with 80 % more CPU).
   "$VENV/bin/python" -m pip install --disable-pip-version-check --no-compile -q -r "$REQ" \
     || die "pip install failed (see above); re-run scripts/setup.sh once the cause is fixed."
   echo "$req_hash" > "$stamp"
 else
   say "venv packages up to date"
 fi
+# (a second when nothing is left to compile)
+"$VENV/bin/python" -m compileall -q -j 0 "$VENV/lib" > /dev/null || die "byte-compiling the venv failed"
 # colcon must not crawl the venv for packages.
 touch "$VENV/COLCON_IGNORE"
 
@@ -100,6 +105,8 @@ else
   if [ "$clean_build" = yes ]; then echo "$build_hash" > "$WS/install/.clean_build.sha256"; fi
   say "workspace built"
 fi
+# (byte-compiled for the reason the venv is: see step 2)
+"$VENV/bin/python" -m compileall -q -j 0 "$WS"/install/*/lib > /dev/null || die "byte-compiling ros2_ws/install failed"
 
 # ---- 5. numba kernels -------------------------------------------------------------------
 # The first compile of the FOA model, estimator and planner kernels takes about a minute: longer
