@@ -78,12 +78,12 @@ FOA_ENV_QUIET=1 source "$WS/env.sh"
 # skip the build when the sources and the pinned packages are those of the last build, and the
 # install space is still what that build wrote (a package or module deleted or edited there
 # since is rebuilt).
-build_hash=$( { echo "$req_hash"; cd "$WS/src" && find -L . -type f ! -path '*/__pycache__/*' ! -name '*.pyc' \
-               ! -path '*.egg-info/*' -print0 | LC_ALL=C sort -z | xargs -0 sha256sum; } | sha256sum | awk '{print $1}')
+build_hash=$(bash "$ROOT/scripts/sources_hash.sh")
 installed_hash() {
   [ -d "$WS/install" ] || { echo none; return; }
-  (cd "$WS/install" && find . -type f \( -name '*.py' -o -name 'package.xml' -o -name '*.so' \) \
-     ! -path '*/__pycache__/*' -print0 | LC_ALL=C sort -z | xargs -0 -r sha256sum) | sha256sum | awk '{print $1}'
+  # every file the build wrote (node executables, share/, the ament index too), not the caches
+  (cd "$WS/install" && find . -type f ! -path '*/__pycache__/*' ! -name '.*.sha256' -print0 \
+     | LC_ALL=C sort -z | xargs -0 -r sha256sum) | sha256sum | awk '{print $1}'
 }
 build_stamp="$WS/install/.sources.sha256"
 if [ -f "$WS/install/local_setup.bash" ] && [ "$(cat "$build_stamp" 2>/dev/null)" = "$build_hash $(installed_hash)" ]; then

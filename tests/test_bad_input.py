@@ -75,6 +75,11 @@ CASES = [
     (f"replay {BAG}", "/usv/acoustic/foa has type std_msgs/msg/String"),
     ("replay {base}/no_such_bag", "no such file"),
     (f"replay {BAG} --rate 0", "--rate 0.0"),
+    (f"replay {BAG} --rate 1e-300", "--rate 1e-300: must be a number in"),
+    ("replay {base}/random.bin --rate 5", "cannot read it"),
+    (f"replay {BAG} --rate 5", "no foa_interfaces/msg/FoaMeasurement topic"),
+    (f"replay {BAG} --rate 5 --out {{base}}/rate_out -p estimator.window_size=12", "--out, -p would not apply"),
+    (f"replay {BAG} --rate 5 --domain-id 999", "--domain-id 999"),
     # read-only --out
     ("run --out " + READ_ONLY, "cannot write there"),
     (f"replay {BAG} --out {READ_ONLY}", "cannot write there"),
@@ -95,7 +100,7 @@ CASES = [
 def _command(template, base, out):
     words = template.format(base=base).split()
     sub = words[0]
-    if sub in ("run", "replay", "repair", "sweep") and "--out" not in words:
+    if sub in ("run", "replay", "repair", "sweep") and "--out" not in words and "--rate" not in words:
         words += ["--out", str(out)]
     if sub == "report":
         words += ["--out", str(out / "results.md")]

@@ -16,11 +16,15 @@ VENV_BIN = REPO / ".venv" / "bin"
 
 def _installed_by_a_clean_build():
     """True when ros2_ws/install is what scripts/setup.sh built into an empty build/ and
-    install/ from the sources as they are now (its record of that build, and no source newer)."""
+    install/ from the sources as they are now: its record of that build holds the hash of the
+    sources now (scripts/sources_hash.sh: a file added, edited or deleted since changes it)."""
     clean = REPO / "ros2_ws" / "install" / ".clean_build.sha256"
     stamp = REPO / "ros2_ws" / "install" / ".sources.sha256"
-    return (clean.exists() and stamp.exists() and clean.read_text().split()[:1] == stamp.read_text().split()[:1]
-            and not _sources_newer_than_the_build())
+    if not (clean.exists() and stamp.exists()):
+        return False
+    now = subprocess.run(["bash", str(REPO / "scripts" / "sources_hash.sh")], capture_output=True, text=True,
+                         check=True, timeout=60).stdout.split()
+    return clean.read_text().split()[:1] == stamp.read_text().split()[:1] == now
 
 
 def test_workspace_builds_from_clean_tree(tmp_path):

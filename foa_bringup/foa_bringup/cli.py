@@ -281,29 +281,23 @@ def _verdict(estimates: int, first_time: float, status_counts: dict) -> str:
             + ("" if estimates else ": NO ESTIMATE (exit 3)"))
 
 
+RATE_MIN, RATE_MAX = 1e-3, 1e6
+
+
 def cmd_replay(args) -> int:
     import pathlib
 
-    from foa_bringup.replay import ReplayError, play_at_rate
-
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if args.rate is not None and not (args.rate > 0 and args.rate < float("inf")):
-        raise BadInput(f"--rate {args.rate}: must be a positive finite number")
+    if args.rate is not None and not (RATE_MIN <= args.rate <= RATE_MAX):
+        raise BadInput(f"--rate {args.rate}: must be a number in {RATE_MIN:g}..{RATE_MAX:g}")
     if not pathlib.Path(args.bag).exists():
         raise BadInput(f"bag {args.bag}: no such file or folder")
+    if args.rate is not None:
+        return _play_at_rate(args)
     parameters, from_bag = _replay_parameters(args)
     remaps = _remap_args(args)
     if from_bag:
         print("estimator parameters from the bag's run config: " + " ".join(f"{k}={v}" for k, v in from_bag.items()))
-    if args.rate is not None:
-        # For an estimator running elsewhere: the domain it is on (--domain-id or ROS_DOMAIN_ID).
-        try:
-            played = play_at_rate(args.bag, args.rate, remaps, domain_id=args.domain_id)
-        except ReplayError as exc:
-            print(f"foa replay: {exc}", file=sys.stderr)
-            return 1
-        print(f"played {played} messages at {args.rate}x real time")
-        return 0
     if not args.out:
         raise BadInput("--out DIR is required (unless --rate is given)")
     out = pathlib.Path(args.out)
@@ -311,6 +305,43 @@ def cmd_replay(args) -> int:
         raise BadInput(f"--out {out}: {out / 'estimates'} exists already: choose another folder")
     return _with_view(args, "replay", lambda view: _replay_into(args, out, remaps, parameters, view),
                       datum=parameters.get("datum", _estimator_default("datum")))
+
+
+def _play_at_rate(args) -> int:
+    """foa replay BAG --rate R: the bag's sensor messages to an estimator running elsewhere, on
+    the domain it is on (--domain-id, else ROS_DOMAIN_ID); no estimator of its own."""
+    from foa_bringup.bags import bag_topics
+    from foa_bringup.replay import ReplayError, play_at_rate
+    from foa_common.isolation import check_domain_id
+
+    ignored = [flag for flag, given in (("--out", args.out), ("-p", args.param), ("--params-file", args.params_file),
+                                        ("--foxglove", args.foxglove)) if given]
+    if ignored:
+        raise BadInput(f"--rate publishes to an estimator running elsewhere: {', '.join(ignored)} would not apply "
+                       "(set that estimator's parameters where it runs; lockstep replay: drop --rate)")
+    if args.domain_id is not None:
+        check_domain_id(args.domain_id)
+    try:
+        topics = bag_topics(args.bag)
+    except Exception as exc:      # BagReadError, or rosbags' own errors for what is not a bag
+        raise BadInput(f"bag {args.bag}: cannot read it ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+    foa_type = "foa_interfaces/msg/FoaMeasurement"
+    if foa_type not in topics.values():
+        raise BadInput(f"bag {args.bag}: no {foa_type} topic (has: {', '.join(sorted(topics)) or 'nothing'})")
+    if args.rate > 20:
+        print(f"note: at {args.rate:g}x the topics are not kept in order with each other (each has its own DDS "
+              "queue): an FOA that arrives well before its GPS is rejected (foa_stamp_ahead_of_gps). "
+              "foa replay BAG --out DIR (lockstep) is exact at any speed.", file=sys.stderr)
+    try:
+        played = play_at_rate(args.bag, args.rate, _remap_args(args), domain_id=args.domain_id)
+    except ReplayError as exc:
+        print(f"foa replay: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("foa replay: interrupted", file=sys.stderr)
+        return 130
+    print(f"played {played} messages at {args.rate:g}x real time")
+    return 0
 
 
 def _estimator_default(name):

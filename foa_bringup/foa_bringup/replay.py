@@ -353,10 +353,12 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
                  ack_timeout_s=30.0):
     """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording).
 
-    Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first, and at
-    the end up to ack_timeout_s for the subscribers to acknowledge every message: a reliable
-    writer that is destroyed drops what a slow reader has not yet taken. Returns the number of
-    messages published; raises ReplayError when some were not acknowledged in time."""
+    Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first (none:
+    ReplayError), and at the end up to ack_timeout_s in all for the subscribers to acknowledge
+    every message: a reliable writer that is destroyed drops what a slow reader has not yet
+    taken. Returns the number of messages published; raises ReplayError when some were not
+    acknowledged in time. (A reader that stalls for longer than its DDS lease, 20 s, is
+    dropped from the graph, and with it what it had not taken.)"""
     import rclpy
     from rclpy.context import Context
 
@@ -377,6 +379,11 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
         deadline = time.monotonic() + match_timeout_s
         while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
             time.sleep(0.05)
+        unheard = [pubs[t].topic_name for t, m in available.items()
+                   if t in pubs and m == "foa_interfaces/msg/FoaMeasurement" and pubs[t].get_subscription_count() == 0]
+        if unheard:
+            raise ReplayError(f"no subscriber on {', '.join(unheard)} within {match_timeout_s:g} s (domain "
+                              f"{context.get_domain_id()}): is the estimator running, on this domain?")
         first, wall0, played = None, time.monotonic(), 0
         for msg in read_messages(bag, topics=set(pubs)):
             first = msg.log_time_ns if first is None else first
@@ -387,9 +394,11 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
             clock.publish(tick)
             pubs[msg.topic].publish(deserialize_message(msg.raw, pubs[msg.topic].msg_type))
             played += 1
-        unacked = [p.topic_name for p in (*pubs.values(), clock)
-                   if p.get_subscription_count() > 0
-                   and not p.wait_for_all_acked(Duration(seconds=ack_timeout_s))]
+        deadline, unacked = time.monotonic() + ack_timeout_s, []
+        for p in (*pubs.values(), clock):      # one deadline for all of them
+            left = max(0.0, deadline - time.monotonic())
+            if p.get_subscription_count() > 0 and not p.wait_for_all_acked(Duration(seconds=left)):
+                unacked.append(p.topic_name)
         node.destroy_node()
         if unacked:
             raise ReplayError(f"played {played} messages, but within {ack_timeout_s:g} s the subscribers "
