@@ -633,6 +633,10 @@ def main(argv=None) -> int:
     except (BadInput, ConfigError, IsolationError, ParameterError) as exc:
         print(f"foa {args.command}: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Ctrl-C where a command has no handler of its own (foa run stops cleanly by itself).
+        print(f"foa {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # `foa info BAG | head`: the reader left; say nothing more (as a Unix tool does).
         import os
