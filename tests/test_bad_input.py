@@ -84,6 +84,8 @@ CASES = [
     ("run --out " + READ_ONLY, "cannot write there"),
     (f"replay {BAG} --out {READ_ONLY}", "cannot write there"),
     (f"repair {BAG} --out {READ_ONLY}/fixed", "cannot write there"),
+    ("metrics {base}/wrong_type_bag --final-error-limit nan", "--final-error-limit nan"),
+    ("metrics {base}/wrong_type_bag --final-error-limit -1", "--final-error-limit -1.0"),
     # foa repair
     ("repair {base}/random.bin", "is not an MCAP file"),
     ("repair {base}/random.mcap", "is not an MCAP file"),

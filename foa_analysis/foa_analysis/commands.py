@@ -68,6 +68,8 @@ def cmd_metrics(args) -> int:
     from foa_bringup.bags import BagReadError, bag_custom_data
 
     limit = args.final_error_limit
+    if not (limit > 0 and limit < float("inf")):
+        raise BadInput(f"--final-error-limit {limit}: must be a positive finite distance [m]")
     try:
         run_tables = tables.from_bag(args.bag)
     except BagReadError as exc:
