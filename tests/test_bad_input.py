@@ -76,8 +76,8 @@ CASES = [
     ("replay {base}/no_such_bag", "no such file"),
     (f"replay {BAG} --rate 0", "--rate 0.0"),
     (f"replay {BAG} --rate 1e-300", "--rate 1e-300: must be a number in"),
-    ("replay {base}/random.bin --rate 5", "cannot read it"),
-    (f"replay {BAG} --rate 5", "no foa_interfaces/msg/FoaMeasurement topic"),
+    ("replay {base}/random.bin --rate 5", "cannot open bag"),
+    (f"replay {BAG} --rate 5", "has no foa_interfaces/msg/FoaMeasurement topic"),
     (f"replay {BAG} --rate 5 --out {{base}}/rate_out -p estimator.window_size=12", "--out, -p would not apply"),
     (f"replay {BAG} --rate 5 --domain-id 999", "--domain-id 999"),
     # read-only --out

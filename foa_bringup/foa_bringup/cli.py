@@ -310,8 +310,7 @@ def cmd_replay(args) -> int:
 def _play_at_rate(args) -> int:
     """foa replay BAG --rate R: the bag's sensor messages to an estimator running elsewhere, on
     the domain it is on (--domain-id, else ROS_DOMAIN_ID); no estimator of its own."""
-    from foa_bringup.bags import bag_topics
-    from foa_bringup.replay import ReplayError, play_at_rate
+    from foa_bringup.replay import ReplayError, ReplayInputError, play_at_rate
     from foa_common.isolation import check_domain_id
 
     ignored = [flag for flag, given in (("--out", args.out), ("-p", args.param), ("--params-file", args.params_file),
@@ -321,25 +320,17 @@ def _play_at_rate(args) -> int:
                        "(set that estimator's parameters where it runs; lockstep replay: drop --rate)")
     if args.domain_id is not None:
         check_domain_id(args.domain_id)
-    try:
-        topics = bag_topics(args.bag)
-    except Exception as exc:      # BagReadError, or rosbags' own errors for what is not a bag
-        raise BadInput(f"bag {args.bag}: cannot read it ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
-    foa_type = "foa_interfaces/msg/FoaMeasurement"
-    if foa_type not in topics.values():
-        raise BadInput(f"bag {args.bag}: no {foa_type} topic (has: {', '.join(sorted(topics)) or 'nothing'})")
     if args.rate > 20:
         print(f"note: at {args.rate:g}x the topics are not kept in order with each other (each has its own DDS "
               "queue): an FOA that arrives well before its GPS is rejected (foa_stamp_ahead_of_gps). "
               "foa replay BAG --out DIR (lockstep) is exact at any speed.", file=sys.stderr)
     try:
         played = play_at_rate(args.bag, args.rate, _remap_args(args), domain_id=args.domain_id)
+    except ReplayInputError as exc:
+        raise BadInput(str(exc)) from None
     except ReplayError as exc:
         print(f"foa replay: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("foa replay: interrupted", file=sys.stderr)
-        return 130
     print(f"played {played} messages at {args.rate:g}x real time")
     return 0
 

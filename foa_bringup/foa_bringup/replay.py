@@ -181,10 +181,7 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
     if bag_out.exists():
         raise ReplayInputError(f"{bag_out} exists already: choose another --out folder")
     result = ReplayResult()
-    try:
-        available = bag_topics(bag)
-    except Exception as exc:
-        raise ReplayInputError(f"cannot open bag {bag}: {exc}") from None
+    available = _bag_topics_or_refuse(bag)
     out_dir.mkdir(parents=True, exist_ok=True)
     lease = lease_domain() if domain_id is None else None
     domain_id = lease.domain_id if lease is not None else domain_id
@@ -349,6 +346,14 @@ def write_csv(path, estimates):
                           repr(float(e.normalized_innovation_squared))])
 
 
+def _bag_topics_or_refuse(bag) -> dict:
+    """bag_topics(bag), or ReplayInputError when it is no bag it can read."""
+    try:
+        return bag_topics(bag)
+    except Exception as exc:     # BagReadError, or rosbags' own errors for what is not a bag
+        raise ReplayInputError(f"cannot open bag {bag}: {exc}") from None
+
+
 def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, match_timeout_s=10.0,
                  ack_timeout_s=30.0):
     """Publish the bag's messages and /clock at `rate` x real time (no lockstep, no recording).
@@ -356,8 +361,8 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
     Waits up to match_timeout_s for a subscriber on the FOA topic (the estimator) first (none:
     ReplayError), and at the end up to ack_timeout_s in all for the subscribers to acknowledge
     every message: a reliable writer that is destroyed drops what a slow reader has not yet
-    taken. Returns the number of messages published; raises ReplayError when some were not
-    acknowledged in time. (A reader that stalls for longer than its DDS lease, 20 s, is
+    taken. Returns the number of messages published; raises ReplayInputError for a bag it cannot
+    read or without FOAs, ReplayError when some were not acknowledged in time. (A reader that stalls for longer than its DDS lease, 20 s, is
     dropped from the graph, and with it what it had not taken.)"""
     import rclpy
     from rclpy.context import Context
@@ -367,7 +372,10 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
                "geometry_msgs/msg/TwistWithCovarianceStamped": TwistWithCovarianceStamped}
     if not rate > 0:
         raise ReplayError("--rate must be > 0")
-    available = bag_topics(bag)
+    available = _bag_topics_or_refuse(bag)
+    foa_type = "foa_interfaces/msg/FoaMeasurement"
+    if foa_type not in available.values():
+        raise ReplayInputError(f"bag {bag} has no {foa_type} topic (it has: {sorted(available)})")
     context = Context()
     kwargs = {"domain_id": domain_id} if domain_id is not None else {}
     rclpy.init(context=context, args=["foa_replay", "--ros-args", *ros_args] if ros_args else None, **kwargs)
@@ -380,7 +388,7 @@ def play_at_rate(bag, rate: float, ros_args=(), topics=None, domain_id=None, mat
         while time.monotonic() < deadline and not all(p.get_subscription_count() > 0 for p in pubs.values()):
             time.sleep(0.05)
         unheard = [pubs[t].topic_name for t, m in available.items()
-                   if t in pubs and m == "foa_interfaces/msg/FoaMeasurement" and pubs[t].get_subscription_count() == 0]
+                   if t in pubs and m == foa_type and pubs[t].get_subscription_count() == 0]
         if unheard:
             raise ReplayError(f"no subscriber on {', '.join(unheard)} within {match_timeout_s:g} s (domain "
                               f"{context.get_domain_id()}): is the estimator running, on this domain?")
