@@ -3,7 +3,7 @@ the estimate stay consistent?
 
     python benchmarks/bench_long_run.py [--duration 7200] [--cases case1,...,case5]
         [--modes optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3]
-        [--seeds 100,101,102,103] [--workers 2] [-p SECTION.NAME=VALUE ...]
+        [--seeds 100,101,102,103] [--workers 2] [-p SECTION.NAME=VALUE ...] [--bins SECONDS]
 
 Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes and
 recorder on a DirectBus) with the run config foa_bringup/config/run.yaml, the case, mode and
@@ -11,7 +11,8 @@ seed on top. Per run it prints the position RMSE over the whole run and over the
 final error, whether it diverged (foa_analysis.metrics.diverged: non-finite, NEES6 above its
 99.9 % bound for 5 consecutive estimates, or a final error above run.divergence_error) and why,
 and the median horizontal USV-AUV separation (truths) over the last hour (or the last half of a
-shorter run). Then per case and mode the count diverged and the separation range, and the total
+shorter run), and the AUV truth's depth range (its autopilot holds the case's depth:
+docs/simulator.md). Then per case and mode the count diverged and the separation range, and the total
 (issue target: 0 diverged of 5 cases x 5 following modes x 4 seeds at 2 h). The default seeds
 (100-103) are not seeds any default was tuned on (the study runs seeds 0..E-1).
 """
@@ -32,8 +33,26 @@ from foa_bringup.graph import run_direct  # noqa: E402
 FOLLOWING_MODES = "optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3"
 
 
+def _bins(t, width):
+    """Per `width` seconds of the run: (start, position RMSE, median horizontal std, fraction
+    TRACKING, AUV depth at the bin's end)."""
+    est, auv = t.estimates, t.auv_truth
+    t0 = auv.t[0]
+    true_p, _ = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
+    err = np.linalg.norm(est.p - true_p, axis=1)
+    std = np.sqrt(est.cov[:, 0, 0] + est.cov[:, 1, 1])
+    rows = []
+    for start in np.arange(0.0, auv.t[-1] - t0, width):
+        sel = (est.t - t0 >= start) & (est.t - t0 < start + width)
+        end = min(np.searchsorted(auv.t - t0, start + width) - 1, len(auv.t) - 1)
+        rows.append((start, float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else float("nan"),
+                     float(np.median(std[sel])) if sel.any() else float("nan"),
+                     float(np.mean(est.status[sel] == 1)) if sel.any() else 0.0, float(-auv.p[end, 2])))
+    return rows
+
+
 def one_run(job):
-    case, mode, seed, duration, overrides = job
+    case, mode, seed, duration, overrides, bin_width = job
     cfg = runconfig.apply_overrides(runconfig.load(), [f"run.case={case}", f"run.mode={mode}", f"run.seed={seed}",
                                                        f"run.duration={duration}", *overrides])
     outcome = run_direct(cfg)
@@ -53,7 +72,9 @@ def one_run(job):
     return dict(case=case, mode=mode, seed=seed, rmse=m.rmse_position, rmse_tail=rmse_tail,
                 final=m.final_position_error, diverged=bool(m.diverged), why=m.divergence_reason,
                 separation=float(np.median(separation[tail])), max_separation=float(separation.max()),
-                estimates=m.estimates, wall=outcome.wall_time)
+                estimates=m.estimates, wall=outcome.wall_time,
+                depth=(float(-auv.p[:, 2].max()), float(-auv.p[:, 2].min())),
+                bins=_bins(t, bin_width) if bin_width and len(est.t) else [])
 
 
 def main():
@@ -64,11 +85,14 @@ def main():
     ap.add_argument("--seeds", default="100,101,102,103")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("-p", "--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
+    ap.add_argument("--bins", type=float, default=0.0, metavar="SECONDS",
+                    help="also print each run per SECONDS of sim time: position RMSE, median horizontal std, "
+                         "fraction TRACKING, AUV depth")
     args = ap.parse_args()
-    if args.duration <= 0 or args.workers < 1:
-        ap.error("--duration and --workers must be positive")
+    if args.duration <= 0 or args.workers < 1 or not args.bins >= 0:
+        ap.error("--duration and --workers must be positive, --bins >= 0")
     seeds = [int(s) for s in args.seeds.split(",")]
-    jobs = [(case, mode, seed, args.duration, args.set)
+    jobs = [(case, mode, seed, args.duration, args.set, args.bins)
             for case in args.cases.split(",") for mode in args.modes.split(",") for seed in seeds]
     print(f"closed loop, {args.duration:.0f} s, seeds {seeds}, {len(jobs)} runs; separation: median horizontal "
           f"USV-AUV distance over the last hour [m]", flush=True)
@@ -78,8 +102,12 @@ def main():
             results.append(r)
             print(f"{r['case']} {r['mode']:13s} seed {r['seed']:4d}: RMSE {r['rmse']:8.2f} m (last hour "
                   f"{r['rmse_tail']:8.2f})  final {r['final']:8.2f} m  separation {r['separation']:7.1f} m "
-                  f"(max {r['max_separation']:7.1f})  {'DIVERGED: ' + r['why'] if r['diverged'] else 'ok'}"
+                  f"(max {r['max_separation']:7.1f})  AUV depth {r['depth'][0]:.1f}..{r['depth'][1]:.1f} m  "
+                  f"{'DIVERGED: ' + r['why'] if r['diverged'] else 'ok'}"
                   f"  [{r['wall']:.0f} s wall]", flush=True)
+            for start, rmse, std, tracking, depth in r["bins"]:
+                print(f"    {start:6.0f}-{start + args.bins:6.0f} s: RMSE {rmse:7.2f} m  std {std:6.2f} m  "
+                      f"TRACKING {tracking:4.0%}  AUV depth {depth:6.1f} m", flush=True)
     print("\nper case and mode: diverged / runs, median RMSE over the last hour, separation range over seeds")
     for case in args.cases.split(","):
         for mode in args.modes.split(","):

@@ -4,7 +4,10 @@ turns (issue 13) and falls back to an uncertain estimate; without homing the pla
 while the AUV leaves (median separation over the second half ~640 m, up to 1 km, and growing:
 1.5-1.9 km after 25-30 min, benchmarks/bench_long_run.py); with it the USV closes on the
 uncertain estimate and stays within a few hundred metres (~140 m). The run with homing off is
-the same test failing, so the bound is seen to separate the two."""
+the same test failing, so the bound is seen to separate the two. The AUV runs without its
+autopilot (auv_sim autopilot_time_constant 0, eqs. 4-6 alone): that is the truth on which this
+seed's track goes wrong; with the autopilot (the default since) it holds, and there would be
+no poor estimate to home on."""
 
 import numpy as np
 
@@ -17,7 +20,7 @@ SEPARATION_BOUND = 300.0   # [m] median horizontal USV-AUV distance over the sec
 
 def _median_separation(*overrides):
     cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.mode=optimized", "run.seed=101",
-                                                       "run.duration=900", *overrides])
+                                                       "run.duration=900", "auv_sim.autopilot_time_constant=0", *overrides])
     outcome = run_direct(cfg)
     assert not outcome.interrupted, f"run interrupted after {outcome.steps_done} steps"
     t = tables.from_messages(outcome.messages)

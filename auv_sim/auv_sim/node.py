@@ -35,6 +35,9 @@ PARAMS = (
     Param("start_depth", 100.0, "AUV start depth, positive down", "m", low=0.0, high=11000.0),
     Param("speed", -1.0, "horizontal speed override (< 0: the case's speed)", "m/s", low=-1.0, high=20.0),
     Param("accel_noise_variance", 1e-4, "AUV white acceleration noise variance sigma_u_a^2 (eq. 6)", "m^2/s^4", low=0.0, high=10.0),
+    Param("autopilot_time_constant", 30.0, "time constant of the AUV autopilot holding the case's speed, course and "
+          "depth against the noise (0: none, eqs. 4-6 alone: the velocity is a random walk and in 2 h at 1e-6 "
+          "m^2/s^4 the depth spreads by ~600 m; auv_sim.kinematics)", "s", low=0.0, high=1e6),
     Param("depth_noise_std", 0.1, "pressure depth sensor noise sigma_z", "m", low=0.0, high=100.0, low_exclusive=True),
     Param("depth_loss_probability", 0.2, "modem packet loss probability P_l", "", low=0.0, high=1.0),
     Param("modem_loss_model", "bernoulli", "packet loss model", choices=("bernoulli", "gilbert_elliott")),
@@ -63,7 +66,7 @@ class AuvSimNode(Node):
         initial = np.array([x0, y0, -p["start_depth"], *velocity])
         seed = p["seed"]
         self.truth = AuvTruth(initial, case.profile, p["accel_noise_variance"], stream(seed, "auv.truth"),
-                              start_time=p["start_time"])
+                              start_time=p["start_time"], hold_time=p["autopilot_time_constant"])
         self._depth_rng = stream(seed, "auv.depth_sensor")
         self._modem = make_loss_model(p["modem_loss_model"], p["depth_loss_probability"],
                                       p["modem_mean_burst_length"], stream(seed, "auv.modem"))

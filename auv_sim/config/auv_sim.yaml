@@ -13,6 +13,7 @@ auv_sim:
     start_depth: 100.0  # AUV start depth, positive down [m] (>= 0, <= 11000)
     speed: -1.0  # horizontal speed override (< 0: the case's speed) [m/s] (>= -1, <= 20)
     accel_noise_variance: 0.0001  # AUV white acceleration noise variance sigma_u_a^2 (eq. 6) [m^2/s^4] (>= 0, <= 10)
+    autopilot_time_constant: 30.0  # time constant of the AUV autopilot holding the case's speed, course and depth against the noise (0: none, eqs. 4-6 alone: the velocity is a random walk and in 2 h at 1e-6 m^2/s^4 the depth spreads by ~600 m; auv_sim.kinematics) [s] (>= 0, <= 1000000)
     depth_noise_std: 0.1  # pressure depth sensor noise sigma_z [m] (> 0, <= 100)
     depth_loss_probability: 0.2  # modem packet loss probability P_l (>= 0, <= 1)
     modem_loss_model: "bernoulli"  # packet loss model (one of bernoulli, gilbert_elliott)

@@ -14,6 +14,10 @@ uint8 STATUS_LOST = 3           # estimate no longer trustworthy; re-initialisin
                                 # velocity and covariance are then those of the last good
                                 # estimate (not propagated); with no good estimate yet, none
                                 # is published. Never a position that failed the output checks.
+                                # header.stamp is then the time of the FOA at which the track
+                                # was lost (stamps stay in order), not the time that state
+                                # refers to: that is the stamp of the last message with another
+                                # status (to predict it forward, start from that stamp).
 uint8 status
 string reason                   # why the status is what it is (empty when tracking)
 
