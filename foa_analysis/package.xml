@@ -9,6 +9,7 @@
 
   <exec_depend>foa_bringup</exec_depend>
   <exec_depend>foa_common</exec_depend>
+  <exec_depend>foa_model</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

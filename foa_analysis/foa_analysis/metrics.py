@@ -20,14 +20,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.special import gammaincinv
+
+from foa_model import chi_square
 
 TRACKING_STATUSES = (1, 2)
-
-
-def _chi2_ppf(probability, dof):
-    """scipy.stats.chi2.ppf, the same call, without importing scipy.stats (a second at start-up)."""
-    return 2.0 * gammaincinv(dof / 2.0, probability)
 
 
 def truth_at(truth_t, truth_p, truth_v, t):
@@ -61,8 +57,8 @@ def nees_bounds(dof: int, samples: int, probability: float = 0.95):
     if samples <= 0:
         return float("nan"), float("nan")
     tail = (1 - probability) / 2
-    return (float(_chi2_ppf(tail, dof * samples) / samples),
-            float(_chi2_ppf(1 - tail, dof * samples) / samples))
+    return (float(chi_square.ppf(tail, dof * samples) / samples),
+            float(chi_square.ppf(1 - tail, dof * samples) / samples))
 
 
 def wrap(angle):
@@ -94,7 +90,7 @@ def diverged(ae_pos, nees6, final_error_limit: float, nees_run: int = 5, probabi
         return True, "no estimate"
     if not np.all(np.isfinite(ae_pos)):
         return True, "non-finite estimate"
-    bound = _chi2_ppf(probability, 6)
+    bound = chi_square.ppf(probability, 6)
     run = 0
     for value in np.asarray(nees6, dtype=float):
         run = run + 1 if value > bound else 0

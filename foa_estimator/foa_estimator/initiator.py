@@ -35,10 +35,10 @@ from typing import List, Sequence
 
 import numpy as np
 from numba import njit
-from foa_estimator import chi_square as chi2
 
 from foa_estimator.config import EstimatorConfig
 from foa_estimator.types import DepthObservation, FoaObservation, GaussianHypothesis
+from foa_model import chi_square as chi2
 from foa_model import compiled
 from foa_model import measurement_model as model
 from foa_model.motion import accumulated_process_noise

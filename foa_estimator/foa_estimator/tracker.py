@@ -34,7 +34,6 @@ from dataclasses import dataclass, replace
 from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
-from foa_estimator import chi_square as chi2
 
 from foa_estimator import imm
 from foa_estimator.config import EstimatorConfig
@@ -42,6 +41,7 @@ from foa_estimator.initiator import FoaInitiator
 from foa_estimator.types import (STATUS_DEGRADED, STATUS_INITIALIZING, STATUS_LOST, STATUS_TRACKING,
                                  DepthObservation, Estimate, FoaObservation, GaussianHypothesis)
 from foa_estimator.updaters import make_updater
+from foa_model import chi_square as chi2
 from foa_model import compiled
 from foa_model.measurement_model import MeasurementModelError
 from foa_model.state_layout import STATE_DIM

@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from foa_estimator import chi_square as chi2
 
 from foa_estimator.config import EstimatorConfig
 from foa_estimator.types import DepthObservation, FoaObservation
+from foa_model import chi_square as chi2
 from foa_model import compiled
 from foa_model.measurement_model import FoaMeasurementModel, MeasurementModelError
 
