@@ -18,6 +18,7 @@ docs/simulator.md). Then per case and mode the count diverged and the separation
 """
 
 import argparse
+import math
 import multiprocessing
 import os
 import statistics
@@ -43,8 +44,9 @@ def _bins(t, width):
     std = np.sqrt(est.cov[:, 0, 0] + est.cov[:, 1, 1])
     rows = []
     for start in np.arange(0.0, auv.t[-1] - t0, width):
-        sel = (est.t - t0 >= start) & (est.t - t0 < start + width)
-        end = min(np.searchsorted(auv.t - t0, start + width) - 1, len(auv.t) - 1)
+        last = start + width >= auv.t[-1] - t0       # (the last bin keeps the run's last estimate)
+        sel = (est.t - t0 >= start) & ((est.t - t0 < start + width) | last)
+        end = min(np.searchsorted(auv.t - t0, start + width, side="right") - 1, len(auv.t) - 1)
         rows.append((start, float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else float("nan"),
                      float(np.median(std[sel])) if sel.any() else float("nan"),
                      float(np.mean(est.status[sel] == 1)) if sel.any() else 0.0, float(-auv.p[end, 2])))
@@ -89,8 +91,10 @@ def main():
                     help="also print each run per SECONDS of sim time: position RMSE, median horizontal std, "
                          "fraction TRACKING, AUV depth")
     args = ap.parse_args()
-    if args.duration <= 0 or args.workers < 1 or not args.bins >= 0:
-        ap.error("--duration and --workers must be positive, --bins >= 0")
+    if args.duration <= 0 or args.workers < 1:
+        ap.error("--duration and --workers must be positive")
+    if args.bins and not (math.isfinite(args.bins) and args.duration / 10000 <= args.bins <= args.duration):
+        ap.error("--bins must be 0 (none) or a width within the run, at most 10000 bins")
     seeds = [int(s) for s in args.seeds.split(",")]
     jobs = [(case, mode, seed, args.duration, args.set, args.bins)
             for case in args.cases.split(",") for mode in args.modes.split(",") for seed in seeds]
@@ -106,7 +110,7 @@ def main():
                   f"{'DIVERGED: ' + r['why'] if r['diverged'] else 'ok'}"
                   f"  [{r['wall']:.0f} s wall]", flush=True)
             for start, rmse, std, tracking, depth in r["bins"]:
-                print(f"    {start:6.0f}-{start + args.bins:6.0f} s: RMSE {rmse:7.2f} m  std {std:6.2f} m  "
+                print(f"    {start:6.0f}-{min(start + args.bins, args.duration):6.0f} s: RMSE {rmse:7.2f} m  std {std:6.2f} m  "
                       f"TRACKING {tracking:4.0%}  AUV depth {depth:6.1f} m", flush=True)
     print("\nper case and mode: diverged / runs, median RMSE over the last hour, separation range over seeds")
     for case in args.cases.split(","):

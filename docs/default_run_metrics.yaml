@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
-  first_estimate_time: 21.087887787
-  rmse_position: 2.589173446978993
-  rmse_velocity: 0.09863586788542858
-  final_position_error: 1.568067458018232
-  mean_nees6: 2.5847764899012344
-  mean_nees3: 1.7523234330535282
+  first_estimate_time: 21.087867131
+  rmse_position: 2.671979781275039
+  rmse_velocity: 0.09783324120792164
+  final_position_error: 1.8138238225051857
+  mean_nees6: 2.698018911768132
+  mean_nees3: 1.8920929046233805
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.4935383532874034
-  usv_matr: 0.11019617382678752
-  auv_mas: 1.9993807726091426
-  auv_matr: 0.00044344638844959027
+  usv_mas: 2.472951192871643
+  usv_matr: 0.10905095895250735
+  auv_mas: 1.9995357598460441
+  auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1300.5409128769695
-  sse_velocity: 1.8874326801012742
+  sse_position: 1385.058334599266
+  sse_velocity: 1.8568405585379912
 steps: 201
 sim_time: 600.0
-wall_time: 10.813373780001712
-real_time_factor: 55.486845475520504
+wall_time: 9.147767821999878
+real_time_factor: 65.58977137100409
 interrupted: false
 recording:
   recorded:

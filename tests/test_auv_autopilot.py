@@ -65,6 +65,29 @@ def test_a_plan_rising_above_the_sea_stops_at_the_surface():
     assert abs(states[-1, 2]) < 0.5 and abs(states[-1, 5]) < 0.05
 
 
+@pytest.mark.parametrize("hold_time", [1e-3, 0.1, 1.0, 3.0])
+def test_a_time_constant_at_or_below_the_step_is_stable(hold_time):
+    """(review: below ~0.42 dt the depth loop diverged, tau = 1e-3 s at dt = 3 s to |z| ~ 1e290)"""
+    states = _run(hold_time, 1e-4)
+    assert np.all(np.isfinite(states))
+    assert np.max(np.abs(states[:, 2] + 100.0)) < 2.0
+    assert np.max(np.abs(np.hypot(states[:, 3], states[:, 4]) - 2.0)) < 0.2
+
+
+def test_a_plan_of_speed_zero_holds_the_velocity_at_zero():
+    """(review: with a planned speed of 0 the horizontal velocity was left a random walk, 1.8
+    m/s and 2 km from the start after 2 h at 1e-4 m^2/s^4.) The position is not held: it
+    drifts as the integral of the held velocity, tens of metres in 2 h."""
+    def hover(hold_time):
+        x0 = np.array([0.0, 0.0, -100.0, 0.0, 0.0, 0.0])
+        truth = AuvTruth(x0, TurnProfile(()), 1e-4, np.random.default_rng(1), hold_time=hold_time)
+        return np.array([truth.step(DT * k) for k in range(1, TWO_HOURS + 1)])
+
+    held, free = hover(30.0), hover(0.0)
+    assert np.max(np.hypot(held[:, 3], held[:, 4])) < 0.5
+    assert np.hypot(held[-1, 0], held[-1, 1]) < 0.2 * np.hypot(free[-1, 0], free[-1, 1])
+
+
 def test_bad_hold_time_refused():
     for bad in (-1.0, math.nan, math.inf):
         with pytest.raises(ValueError):

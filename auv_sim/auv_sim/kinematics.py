@@ -14,10 +14,14 @@ plan decay by exp(-dt / hold_time): the speed towards the plan's (the initial sp
 towards the plan's (the initial heading plus the profile's integrated turn rate), and the
 vertical velocity towards the one that closes the depth error over hold_time (the depth plan:
 the start depth plus the initial vertical speed x t, never above the surface). The depth loop
-is then a second-order one (natural period 2 pi hold_time, damping 0.5) with stationary errors
-sqrt(sigma_u_a^2 dt hold_time^3 / 2) in depth and sqrt(sigma_u_a^2 dt hold_time / 2) in speed.
-The AUV cannot rise above the surface (z <= 0). The noise itself is unchanged, so over a few
-steps (dt << hold_time) the truth is still eqs. 4-6; hold_time = 0 is eqs. 4-6 alone.
+is then a second-order one (natural period 2 pi hold_time, damping 0.5) with stationary errors,
+for dt << hold_time, of sqrt(sigma_u_a^2 dt hold_time^3 / 2) in depth and
+sqrt(sigma_u_a^2 dt hold_time / 2) in speed (the exact one-step speed variance is
+keep^2 sigma_u_a^2 dt^2 / (1 - keep^2), keep = exp(-dt / hold_time)). The depth error is never
+closed faster than over one step, so any hold_time is stable. A plan of speed 0 holds the
+horizontal velocity at 0. The AUV cannot rise above the surface (z <= 0). The noise itself is
+unchanged, so over a few steps (dt << hold_time) the truth is still eqs. 4-6; hold_time = 0 is
+eqs. 4-6 alone.
 """
 
 from __future__ import annotations
@@ -135,15 +139,18 @@ class AuvTruth:
             accel = self._rng.normal(0.0, np.sqrt(self.accel_variance), 3)
             self.state = self.state + np.concatenate([dt ** 2 / 2 * accel, dt * accel])
         if dt > 0 and self.hold_time > 0:
-            self._autopilot(t_next, math.exp(-dt / self.hold_time))
+            self._autopilot(t_next, dt)
         self.time = t_next
         return self.state.copy()
 
-    def _autopilot(self, t_next: float, keep: float) -> None:
-        """The departures from the plan decay by `keep` (module docstring)."""
+    def _autopilot(self, t_next: float, dt: float) -> None:
+        """The departures from the plan decay by exp(-dt / hold_time) (module docstring)."""
+        keep = math.exp(-dt / self.hold_time)
         v = self.state[3:]
         speed = float(np.hypot(v[0], v[1]))
-        if self._planned_speed > 0 and speed > 0:
+        if self._planned_speed == 0.0:
+            v[:2] *= keep       # (a plan to hover: no course to hold)
+        elif speed > 0:
             course = math.atan2(v[1], v[0])
             off = math.remainder(course - self._planned_course, 2.0 * math.pi)
             course = self._planned_course + off * keep
@@ -153,7 +160,10 @@ class AuvTruth:
         planned_vz = self._planned_vz
         if planned_z >= 0.0:    # a plan that rises above the sea: the AUV stays at the surface
             planned_z, planned_vz = 0.0, 0.0
-        target = planned_vz + (planned_z - self.state[2]) / self.hold_time
+        # The depth error is closed over hold_time but never faster than over one step: a
+        # shorter closing time overshoots, and below ~0.42 dt the loop diverges (the review's
+        # tau = 1e-3 s at dt = 3 s reached |z| ~ 1e290).
+        target = planned_vz + (planned_z - self.state[2]) / max(self.hold_time, dt)
         v[2] = target + (v[2] - target) * keep
         if self.state[2] > 0.0:     # (the loop overshoots a plan that surfaces: the AUV floats)
             self.state[2], v[2] = 0.0, min(v[2], 0.0)
