@@ -52,6 +52,8 @@ CASES = [
     ("run -p nonsense", "SECTION.NAME=VALUE"),
     ("run -p run.sed=3", "did you mean 'run.seed'"),
     ("run -p auv_sim.lockstep=false", "lockstep wiring"),
+    ("run -p auv_sim.ping_interval=0.5", "set run.step_period"),    # (review: stalled 30 s, then failed)
+    ("run -p usv_sim.start_time=1000", "the lockstep's timing"),
     ("run --mode zigzag", "run.mode"),
     ("run --duration inf", "run.duration must be a positive finite number"),
     ("run --steps 0", "--steps 0"),

@@ -32,6 +32,9 @@ RUN_SPECS = {"case": ("auv_sim", "case"), "mode": ("planner", "mode"), "estimato
              "window_size": ("estimator", "window_size"), "step_period": ("auv_sim", "ping_interval"),
              "seed": ("auv_sim", "seed")}
 WIRING = ("lockstep", "lockstep_upstream", "command_upstream")
+# The lockstep's timing, the same for every node (run.step_period sets the step of all of them;
+# tick 0 is at sim time 0): one node's override of it stalled the run for 30 s, then failed.
+TIMING = ("ping_interval", "step_period", "start_time")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -202,6 +205,10 @@ def node_parameters(cfg: dict) -> dict:
         clash = set(cfg["nodes"][node]) & set(WIRING)
         if clash:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
+        timing = set(cfg["nodes"][node]) & set(TIMING)
+        if timing:
+            raise ConfigError(f"{node}: {sorted(timing)} are the lockstep's timing, the same for every node: "
+                              "set run.step_period (the ping interval and step of all of them); tick 0 is at 0 s")
         params[node].update(cfg["nodes"][node])
     # One enu frame for the whole run: the estimator and the planner take the simulated GPS's
     # datum unless told otherwise (the estimator's own default is its first GPS fix).
