@@ -207,7 +207,8 @@ def node_parameters(cfg: dict) -> dict:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
         timing = set(cfg["nodes"][node]) & set(TIMING)
         if timing:
-            raise ConfigError(f"{node}: {sorted(timing)} are the lockstep's timing, the same for every node: "
+            names = ", ".join(f"{node}.{name}" for name in sorted(timing))
+            raise ConfigError(f"{names}: the lockstep's timing, the same for every node, is not set per node: "
                               "set run.step_period (the ping interval and step of all of them); tick 0 is at 0 s")
         params[node].update(cfg["nodes"][node])
     # One enu frame for the whole run: the estimator and the planner take the simulated GPS's
