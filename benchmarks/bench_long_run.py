@@ -34,22 +34,23 @@ from foa_bringup.graph import run_direct  # noqa: E402
 FOLLOWING_MODES = "optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3"
 
 
-def _bins(t, width):
+def _bins(t, sq_err, width):
     """Per `width` seconds of the run: (start, position RMSE, median horizontal std, fraction
-    TRACKING, AUV depth at the bin's end)."""
+    TRACKING, AUV depth at the bin's end); sq_err: each estimate's squared position error."""
     est, auv = t.estimates, t.auv_truth
     t0 = auv.t[0]
-    true_p, _ = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
-    err = np.linalg.norm(est.p - true_p, axis=1)
     std = np.sqrt(est.cov[:, 0, 0] + est.cov[:, 1, 1])
     rows = []
     for start in np.arange(0.0, auv.t[-1] - t0, width):
         last = start + width >= auv.t[-1] - t0       # (the last bin keeps the run's last estimate)
         sel = (est.t - t0 >= start) & ((est.t - t0 < start + width) | last)
         end = min(np.searchsorted(auv.t - t0, start + width, side="right") - 1, len(auv.t) - 1)
-        rows.append((start, float(np.sqrt(np.mean(err[sel] ** 2))) if sel.any() else float("nan"),
-                     float(np.median(std[sel])) if sel.any() else float("nan"),
-                     float(np.mean(est.status[sel] == 1)) if sel.any() else 0.0, float(-auv.p[end, 2])))
+        if sel.any():
+            rmse, median_std, tracking = (float(np.sqrt(np.mean(sq_err[sel]))), float(np.median(std[sel])),
+                                          float(np.mean(est.status[sel] == 1)))
+        else:
+            rmse, median_std, tracking = float("nan"), float("nan"), 0.0
+        rows.append((start, rmse, median_std, tracking, float(-auv.p[end, 2])))
     return rows
 
 
@@ -65,18 +66,21 @@ def one_run(job):
     usv_p = np.stack([np.interp(auv.t, usv.t, usv.p[:, i]) for i in range(2)], axis=1)
     separation = np.linalg.norm(usv_p - auv.p[:, :2], axis=1)
     tail = auv.t >= tail_start
-    rmse_tail = float("nan")
+    rmse_tail, bins = float("nan"), []
     if len(est.t):
         true_p, _ = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
+        sq_err = np.sum((est.p - true_p) ** 2, axis=1)
         late = est.t >= tail_start
         if late.any():
-            rmse_tail = float(np.sqrt(np.mean(np.sum((est.p[late] - true_p[late]) ** 2, axis=1))))
+            rmse_tail = float(np.sqrt(np.mean(sq_err[late])))
+        if bin_width:
+            bins = _bins(t, sq_err, bin_width)
     return dict(case=case, mode=mode, seed=seed, rmse=m.rmse_position, rmse_tail=rmse_tail,
                 final=m.final_position_error, diverged=bool(m.diverged), why=m.divergence_reason,
                 separation=float(np.median(separation[tail])), max_separation=float(separation.max()),
                 estimates=m.estimates, wall=outcome.wall_time,
                 depth=(float(-auv.p[:, 2].max()), float(-auv.p[:, 2].min())),
-                bins=_bins(t, bin_width) if bin_width and len(est.t) else [])
+                bins=bins)
 
 
 def main():
