@@ -67,3 +67,22 @@ def test_a_right_track_is_not_corrected(run):
     assert tracker.counters["batch_check"] >= 5, dict(tracker.counters)
     assert tracker.counters["batch_check_corrected"] == 0, dict(tracker.counters)
     assert np.linalg.norm(tracker.state.hypotheses[0].x[:3] - truth[199][:3]) < 5.0
+
+
+@pytest.mark.parametrize("turn_rate", [0.003, 0.01, 0.02])
+def test_the_truth_of_an_arcing_auv_passes_the_check(turn_rate):
+    """The check scores a track at the turn rate that suits it best: the truth of an AUV on an
+    arc, at the end of a 40-FOA batch, is within batch_check_chi2 of the batch's best fit that
+    way, and hundreds of chi-square units above it when taken back at constant velocity (the
+    scoring before, which replaced right tracks on gentle arcs)."""
+    foas, depths, truth = Scenario(steps=160, seed=8, usv_pattern="orbit", auv_turn=((1000.0, turn_rate),),
+                                   **NOISE).run()
+    tracker = FoaTracker(EstimatorConfig())
+    pool = foas[120:160]
+    best = -2.0 * tracker.initiator.initiate(pool, depths)[0].log_weight
+    free = tracker.initiator.batch_chi2(truth[159], pool, depths, free_turn_rate=True)
+    straight = tracker.initiator.batch_chi2(truth[159], pool, depths)
+    limit = tracker.config.batch_check_chi2
+    assert free - best <= limit, f"the truth scores {free:.1f} against the best fit's {best:.1f}"
+    assert straight - best > 4 * limit, f"at constant velocity the truth scores {straight:.1f} (best {best:.1f})"
+

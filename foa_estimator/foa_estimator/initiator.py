@@ -261,25 +261,59 @@ class FoaInitiator:
                             for d in use]),
             approx=np.array([self._approx_sigma(o) for o in pool]), n_depth=len(use), times=[o.time for o in pool])
 
-    def batch_chi2(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation]) -> float:
+    def batch_chi2(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation],
+                   free_turn_rate: bool = False) -> float:
         """chi-square of the batch at the state x (at the newest FOA's time), no refit: what
         the batch says of a filter's state, on the same scale as the fits' (-2 log_weight);
-        residuals beyond init_outlier_sigma count at that value, as the trimmed fits do."""
+        residuals beyond init_outlier_sigma count at that value, as the trimmed fits do.
+        free_turn_rate: x's six states taken back through the batch by the coordinated turn
+        that explains it best (the turn rate alone fitted, under the fits' own prior
+        N(0, init_turn_rate_std^2); init_turn_rate_std 0: at constant velocity only): a track
+        is a state now, and the AUV may have arced to reach it. Scored at one constant
+        velocity, a right track on a 0.005 rad/s arc lost 10-20 chi-square units to a straight
+        fit 20 m off with a 0.05 m/s velocity std, and was replaced by it (closed loop, case 2,
+        2 h)."""
         pool = sorted(pool, key=lambda o: o.time)
         now = pool[-1].time
         step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
         a = self._arrays(pool, depths, now, step)
         m = self.model
         keep = np.ones(len(pool), dtype=bool)
-        ok, chi, _, _, resid = _evaluate(np.asarray(x, dtype=float), a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"],
-                                         a["given"], a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"],
-                                         a["d_val"], a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2,
-                                         m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance,
-                                         a["approx"], True, self._turn_prior_var)
-        if not ok:
-            return math.inf
         limit = self.config.init_outlier_sigma
-        return float(chi - np.sum(np.maximum(resid ** 2 - limit ** 2, 0.0)))
+
+        def chi_at(point):
+            ok, chi, _, _, resid = _evaluate(point, a["tau"], a["z"], a["p_s"], a["v_s"], a["f0"], a["given"],
+                                             a["cov_v"], a["cov_p"], a["wander"], keep, a["d_tau"], a["d_val"],
+                                             a["d_sig"], m.sound_speed, m.model_delay, m.sound_speed_std ** 2,
+                                             m.k_e_db, m.path_loss_exponent, m.reference_distance, m.min_variance,
+                                             a["approx"], True, self._turn_prior_var)
+            return float(chi - np.sum(np.maximum(resid ** 2 - limit ** 2, 0.0))) if ok else math.inf
+
+        x = np.asarray(x, dtype=float)[:STATE_DIM]
+        best = chi_at(x)
+        if free_turn_rate and self.config.init_turn_rate_std > 0:
+            # A grid over +-3 prior sigma, then golden-section search around its best point
+            # (the chi-square in w alone is smooth; the grid keeps a second valley from hiding
+            # the first).
+            spread = 3.0 * self.config.init_turn_rate_std
+            grid = np.linspace(-spread, spread, 61)
+            values = [chi_at(np.append(x, w)) for w in grid]
+            k = int(np.argmin(values))
+            lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+            golden = (math.sqrt(5.0) - 1.0) / 2.0
+            c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
+            fc, fd = chi_at(np.append(x, c)), chi_at(np.append(x, d))
+            for _ in range(30):
+                if fc <= fd:
+                    hi, d, fd = d, c, fc
+                    c = hi - golden * (hi - lo)
+                    fc = chi_at(np.append(x, c))
+                else:
+                    lo, c, fc = c, d, fd
+                    d = lo + golden * (hi - lo)
+                    fd = chi_at(np.append(x, d))
+            best = min(best, values[k], fc, fd)
+        return best
 
     def nonlinearity(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation],
                      k: float = 2.0) -> float:

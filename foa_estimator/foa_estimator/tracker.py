@@ -390,7 +390,13 @@ class FoaTracker:
         by the batch's, when all of these hold:
         - the batch scores the track much worse than its best fit: a likelihood-ratio test on
           the same data (track chi-square - best > batch_check_chi2), the best fit within its
-          99 % chi-square point (one constant velocity explains the batch);
+          99 % chi-square point (one constant velocity explains the batch). The track is
+          scored at the turn rate that suits it best (FoaInitiator.batch_chi2 with
+          free_turn_rate; its six states fixed): scored at one constant velocity, the truth of
+          an AUV on a 0.003-0.02 rad/s arc loses 130-580 chi-square units to a straight fit
+          hundreds of metres off (tests/test_estimator_batch_check.py), and on foreign weave
+          #101 the check replaced a right track (second-half RMSE 2.19 x the PCRLB, 1.28 x
+          without the replacement);
         - the track's own covariance excludes every mode of the batch (99.99 %; a singular one
           excludes nothing): the batch's ambiguity is no reason to disturb a track that is one
           of its modes. (The modes' covariances are not summed in: they carry the velocity
@@ -426,7 +432,7 @@ class FoaTracker:
         state = self.state
         track = state.hypotheses[0]
         pool = list(self._recent)
-        track_chi = self.initiator.batch_chi2(track.x, pool, self.depths)
+        track_chi = self.initiator.batch_chi2(track.x, pool, self.depths, free_turn_rate=True)
         found = self.initiator.initiate(pool, self.depths, extra_seeds=[h.x for h in state.hypotheses])
         if not found:
             self.counters["batch_check_no_fit"] += 1
