@@ -22,8 +22,8 @@ metrics:
   sse_velocity: 1.8568405585379912
 steps: 201
 sim_time: 600.0
-wall_time: 9.147767821999878
-real_time_factor: 65.58977137100409
+wall_time: 10.6468741890003
+real_time_factor: 56.35456842533965
 interrupted: false
 recording:
   recorded:

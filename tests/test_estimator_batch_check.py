@@ -86,3 +86,21 @@ def test_the_truth_of_an_arcing_auv_passes_the_check(turn_rate):
     assert free - best <= limit, f"the truth scores {free:.1f} against the best fit's {best:.1f}"
     assert straight - best > 4 * limit, f"at constant velocity the truth scores {straight:.1f} (best {best:.1f})"
 
+
+
+def test_the_free_turn_rate_score_does_not_depend_on_a_broad_prior():
+    """The turn-rate grid is capped at +-0.3 rad/s: with a nearly flat prior
+    (init_turn_rate_std 1 rad/s) the arcing truth still finds its valley instead of falling
+    back to its constant-velocity score. A state of the wrong size is refused."""
+    foas, depths, truth = Scenario(steps=160, seed=8, usv_pattern="orbit", auv_turn=((1000.0, 0.003),),
+                                   **NOISE).run()
+    pool = foas[120:160]
+    scores = {}
+    for std in (0.1, 1.0):
+        initiator = FoaTracker(EstimatorConfig(init_turn_rate_std=std)).initiator
+        scores[std] = (initiator.batch_chi2(truth[159], pool, depths, free_turn_rate=True),
+                       initiator.batch_chi2(truth[159], pool, depths))
+    assert scores[1.0][0] < scores[1.0][1] - 100.0, scores
+    assert abs(scores[1.0][0] - scores[0.1][0]) < 5.0, scores
+    with pytest.raises(ValueError):
+        initiator.batch_chi2(truth[159][:5], pool, depths, free_turn_rate=True)

@@ -266,13 +266,19 @@ class FoaInitiator:
         """chi-square of the batch at the state x (at the newest FOA's time), no refit: what
         the batch says of a filter's state, on the same scale as the fits' (-2 log_weight);
         residuals beyond init_outlier_sigma count at that value, as the trimmed fits do.
-        free_turn_rate: x's six states taken back through the batch by the coordinated turn
-        that explains it best (the turn rate alone fitted, under the fits' own prior
-        N(0, init_turn_rate_std^2); init_turn_rate_std 0: at constant velocity only): a track
-        is a state now, and the AUV may have arced to reach it. Scored at one constant
-        velocity, a right track on a 0.005 rad/s arc lost 10-20 chi-square units to a straight
-        fit 20 m off with a 0.05 m/s velocity std, and was replaced by it (closed loop, case 2,
-        2 h)."""
+        x (6,) is taken back at constant velocity, x (7,) as a coordinated turn at its rate x[6].
+        free_turn_rate: the lowest of that and x's six states taken back by the coordinated
+        turn that explains the batch best (the turn rate alone fitted, under the fits' own
+        prior N(0, init_turn_rate_std^2), over +-min(3 init_turn_rate_std, 0.3 rad/s): no AUV
+        turns faster, and a wider grid would step over the valley, a few mrad/s wide in a
+        120 s batch; init_turn_rate_std 0: no turn): a track is a state now, and the AUV may
+        have arced to reach it. Scored at one constant velocity, the truth of an AUV on a
+        0.003-0.02 rad/s arc lost 130-580 chi-square units to straight fits hundreds of
+        metres off (tests/test_estimator_batch_check.py). The price: a track locked off the
+        truth is scored at the turn rate that suits it too, so the check's margin against it
+        shrinks (measured by review on orbit USVs, tracks 20-150 m off a straight AUV: gaps
+        72-398 against 171-570 before, all still corrected; on a weak circle geometry a few
+        that the old scoring just caught, gaps 25-30, now pass)."""
         pool = sorted(pool, key=lambda o: o.time)
         now = pool[-1].time
         step = (pool[-1].time - pool[0].time) / max(len(pool) - 1, 1)
@@ -289,13 +295,17 @@ class FoaInitiator:
                                              a["approx"], True, self._turn_prior_var)
             return float(chi - np.sum(np.maximum(resid ** 2 - limit ** 2, 0.0))) if ok else math.inf
 
-        x = np.asarray(x, dtype=float)[:STATE_DIM]
+        x = np.asarray(x, dtype=float)
+        if x.shape not in ((STATE_DIM,), (STATE_DIM + 1,)):
+            raise ValueError(f"batch_chi2 needs a state of 6 or 7 values, got shape {x.shape}")
         best = chi_at(x)
         if free_turn_rate and self.config.init_turn_rate_std > 0:
-            # A grid over +-3 prior sigma, then golden-section search around its best point
-            # (the chi-square in w alone is smooth; the grid keeps a second valley from hiding
-            # the first).
-            spread = 3.0 * self.config.init_turn_rate_std
+            # A grid, then golden-section search around its best point (the grid keeps a
+            # second valley from hiding the first; adjacent valleys ~0.01 rad/s apart can
+            # still share the final bracket, at a cost of < 1 chi-square unit).
+            x = x[:STATE_DIM]
+            best = min(best, chi_at(x))
+            spread = min(3.0 * self.config.init_turn_rate_std, 0.3)
             grid = np.linspace(-spread, spread, 61)
             values = [chi_at(np.append(x, w)) for w in grid]
             k = int(np.argmin(values))
