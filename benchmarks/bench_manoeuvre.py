@@ -14,7 +14,8 @@ velocity) exceeds 0.003 rad/s; a leg everywhere else. Variants:
 - imm: the estimator's default (steady CV, left and right coordinated turns, manoeuvre CV);
 - imm_one_turn: one coordinated-turn model starting its turns from 0 +- 0.02 rad/s;
 - imm_cv_pair: the IMM of the two constant-velocity models alone (the previous default);
-- cv: one constant-velocity model at the run config's 1e-2 m^2/s^4.
+- cv: one constant-velocity model at the run config's 1e-2 m^2/s^4;
+- imm_arc: the default plus an arc model (a coordinated turn from w = 0) for gentle turns.
 The divergence test is model.md's (foa_analysis.metrics.diverged).
 """
 
@@ -42,6 +43,15 @@ VARIANTS = {
                     "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_mean_sojourn=[100.0,40.0]",
                     "estimator.imm_turn_rate_noises=[0.0,0.0]", "estimator.imm_turn_rate_prior_means=[0.0,0.0]"],
     "cv": ["estimator.motion_model=cv"],
+    # A fifth model, an arc: a coordinated turn that starts from w = 0 (turn-rate noise 1e-6,
+    # 1e-5 m^2/s^4, sojourn 100 s) for the gentle 0.005-0.02 rad/s turns the turn models,
+    # starting at +-0.03 rad/s, do not take up (session 11's closing note: lower RMSE in cases
+    # 2, 4 and 5, not the default: slower to TRACKING after faults, tests/test_estimator_foreign.py).
+    "imm_arc": ["estimator.imm_model_names=[cv_steady,arc,turn_left,turn_right,cv_manoeuvre]",
+                "estimator.imm_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
+                "estimator.imm_mean_sojourn=[100.0,100.0,40.0,40.0,40.0]",
+                "estimator.imm_turn_rate_noises=[0.0,1e-6,5e-6,5e-6,0.0]",
+                "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.03,-0.03,0.0]"],
 }
 TURNING = 0.003   # [rad/s] truth turn rate above which an estimate counts as in a turn
 
