@@ -4,6 +4,7 @@ the estimate stay consistent?
     python benchmarks/bench_long_run.py [--duration 7200] [--cases case1,...,case5]
         [--modes optimized,linear_follow,sin_follow_1,sin_follow_2,sin_follow_3]
         [--seeds 100,101,102,103] [--workers 2] [-p SECTION.NAME=VALUE ...] [--bins SECONDS]
+        [--estimator-variant NAME]
 
 Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes and
 recorder on a DirectBus) with the run config foa_bringup/config/run.yaml, the case, mode and
@@ -91,10 +92,20 @@ def main():
     ap.add_argument("--seeds", default="100,101,102,103")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("-p", "--set", action="append", default=[], metavar="SECTION.NAME=VALUE")
+    ap.add_argument("--estimator-variant", metavar="NAME",
+                    help="add the -p overrides of one of benchmarks/bench_manoeuvre.py's variants (e.g. imm_arc)")
     ap.add_argument("--bins", type=float, default=0.0, metavar="SECONDS",
                     help="also print each run per SECONDS of sim time: position RMSE, median horizontal std, "
                          "fraction TRACKING, AUV depth")
     args = ap.parse_args()
+    if args.estimator_variant:
+        import pathlib
+        import sys
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+        from bench_manoeuvre import VARIANTS
+        if args.estimator_variant not in VARIANTS:
+            ap.error(f"unknown --estimator-variant {args.estimator_variant!r}; known: {', '.join(VARIANTS)}")
+        args.set = VARIANTS[args.estimator_variant] + args.set
     if args.duration <= 0 or args.workers < 1:
         ap.error("--duration and --workers must be positive")
     if args.bins and not (math.isfinite(args.bins) and args.duration / 10000 <= args.bins <= args.duration):

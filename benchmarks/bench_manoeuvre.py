@@ -4,7 +4,7 @@ separately, each against its two-sided 95 % band; then the per-FOA update time o
 against the single constant-velocity model.
 
     python benchmarks/bench_manoeuvre.py [--seeds 0,1] [--duration 300] [--cases case1,...]
-        [--variants imm,imm_cv_pair,cv] [--mode optimized]
+        [--variants imm,imm_one_turn,imm_cv_pair,cv,imm_arc] [--mode optimized]
         [--variant 'NAME:estimator.KEY=VALUE;...' --variants NAME] [--no-timing]
 
 Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes, no DDS
@@ -15,7 +15,11 @@ velocity) exceeds 0.003 rad/s; a leg everywhere else. Variants:
 - imm_one_turn: one coordinated-turn model starting its turns from 0 +- 0.02 rad/s;
 - imm_cv_pair: the IMM of the two constant-velocity models alone (the previous default);
 - cv: one constant-velocity model at the run config's 1e-2 m^2/s^4;
-- imm_arc: the default plus an arc model (a coordinated turn from w = 0) for gentle turns.
+- imm_arc: the default plus a fifth model, an arc, for gentle turns: a coordinated turn that
+  starts from w = 0 (turn-rate noise 1e-6 rad^2/s^3, 1e-5 m^2/s^4, mean sojourn 100 s). Not
+  the default: with it as the default, three fault cases of tests/test_estimator_foreign.py
+  (weave #42: gap, late start, time jump) reach TRACKING 146 pings after the fault (the test's
+  limit: 90), and the case-4 RMSE test of tests/test_closed_loop_turning.py fails.
 The divergence test is model.md's (foa_analysis.metrics.diverged).
 """
 
@@ -43,10 +47,8 @@ VARIANTS = {
                     "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_mean_sojourn=[100.0,40.0]",
                     "estimator.imm_turn_rate_noises=[0.0,0.0]", "estimator.imm_turn_rate_prior_means=[0.0,0.0]"],
     "cv": ["estimator.motion_model=cv"],
-    # A fifth model, an arc: a coordinated turn that starts from w = 0 (turn-rate noise 1e-6,
-    # 1e-5 m^2/s^4, sojourn 100 s) for the gentle 0.005-0.02 rad/s turns the turn models,
-    # starting at +-0.03 rad/s, do not take up (session 11's closing note: lower RMSE in cases
-    # 2, 4 and 5, not the default: slower to TRACKING after faults, tests/test_estimator_foreign.py).
+    # (see the docstring: for the gentle 0.005-0.02 rad/s turns that the turn models, starting
+    # at +-0.03 rad/s, do not take up)
     "imm_arc": ["estimator.imm_model_names=[cv_steady,arc,turn_left,turn_right,cv_manoeuvre]",
                 "estimator.imm_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
                 "estimator.imm_mean_sojourn=[100.0,100.0,40.0,40.0,40.0]",
@@ -104,7 +106,8 @@ def main():
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--duration", type=float, default=300.0)
     ap.add_argument("--cases", default="case1,case2,case3,case4,case5")
-    ap.add_argument("--variants", default="imm,imm_cv_pair")
+    ap.add_argument("--variants", default="imm,imm_cv_pair",
+                    help=f"comma-separated, of: {', '.join(VARIANTS)} (the docstring says what each is)")
     ap.add_argument("--mode", default="optimized")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME:SECTION.KEY=VALUE;...",
                     help="an extra variant: a name and its -p overrides separated by ';' (add NAME to --variants)")
