@@ -87,7 +87,6 @@ def test_the_truth_of_an_arcing_auv_passes_the_check(turn_rate):
     assert straight - best > 4 * limit, f"at constant velocity the truth scores {straight:.1f} (best {best:.1f})"
 
 
-
 def test_the_free_turn_rate_score_does_not_depend_on_a_broad_prior():
     """The turn-rate grid is capped at +-0.3 rad/s: with a nearly flat prior
     (init_turn_rate_std 1 rad/s) the arcing truth still finds its valley instead of falling

@@ -300,29 +300,23 @@ class FoaInitiator:
             raise ValueError(f"batch_chi2 needs a state of 6 or 7 values, got shape {x.shape}")
         best = chi_at(x)
         if free_turn_rate and self.config.init_turn_rate_std > 0:
-            # A grid, then golden-section search around its best point (the grid keeps a
-            # second valley from hiding the first; adjacent valleys ~0.01 rad/s apart can
-            # still share the final bracket, at a cost of < 1 chi-square unit).
-            x = x[:STATE_DIM]
-            best = min(best, chi_at(x))
+            # A grid, then scipy's bounded scalar minimiser around its best point (the grid
+            # keeps a second valley from hiding the first; adjacent valleys ~0.01 rad/s apart
+            # can still share the final bracket, at a cost of < 1 chi-square unit). Imported
+            # here: the check runs after 40 FOAs, not at the node's start.
+            from scipy.optimize import minimize_scalar
+
+            if x.shape == (STATE_DIM + 1,):
+                x = x[:STATE_DIM]
+                best = min(best, chi_at(x))
             spread = min(3.0 * self.config.init_turn_rate_std, 0.3)
             grid = np.linspace(-spread, spread, 61)
             values = [chi_at(np.append(x, w)) for w in grid]
             k = int(np.argmin(values))
-            lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-            golden = (math.sqrt(5.0) - 1.0) / 2.0
-            c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
-            fc, fd = chi_at(np.append(x, c)), chi_at(np.append(x, d))
-            for _ in range(30):
-                if fc <= fd:
-                    hi, d, fd = d, c, fc
-                    c = hi - golden * (hi - lo)
-                    fc = chi_at(np.append(x, c))
-                else:
-                    lo, c, fc = c, d, fd
-                    d = lo + golden * (hi - lo)
-                    fd = chi_at(np.append(x, d))
-            best = min(best, values[k], fc, fd)
+            bracket = (grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)])
+            refined = minimize_scalar(lambda w: chi_at(np.append(x, w)), bounds=bracket, method="bounded",
+                                      options={"xatol": 1e-7})
+            best = min(best, values[k], float(refined.fun))
         return best
 
     def nonlinearity(self, x, pool: Sequence[FoaObservation], depths: Sequence[DepthObservation],
