@@ -28,13 +28,17 @@ class DirectReplayResult:
 
 def replay_direct(bag, parameters=None, context=None) -> DirectReplayResult:
     """Replay `bag` into a fresh EstimatorNode on a DirectBus. parameters: {name: value}
-    estimator overrides; context: an initialised rclpy Context (the node needs one, no message
-    travels over it)."""
+    estimator overrides, checked against the node's table (an unknown name or a bad value
+    raises foa_common.params.ParameterError); context: an initialised rclpy Context (the node
+    needs one, no message travels over it)."""
     from rclpy.parameter import Parameter
 
-    from foa_estimator.node import EstimatorNode
+    from foa_common.params import check_values
+    from foa_estimator.node import PARAMS, EstimatorNode
     from foa_interfaces.msg import AuvStateEstimate
 
+    # An unknown name (a typo) is refused, as `foa replay -p` refuses it, not left unused.
+    parameters = check_values(PARAMS, dict(parameters or {}))
     bus = DirectBus()
     estimator = EstimatorNode(bus=bus, context=context, parameter_overrides=[
         *(Parameter(k, value=v) for k, v in (parameters or {}).items()),

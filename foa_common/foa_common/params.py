@@ -103,7 +103,24 @@ def declare_all(node, specs: Sequence[Param]) -> dict:
                 value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
         spec.check(value)
         values[spec.name] = value
+    node.unknown_parameters = unknown_overrides(node, specs)
+    for name in node.unknown_parameters:
+        # A typo in a params file or a -p would otherwise leave the default in force unseen.
+        node.get_logger().warning(f"parameter '{name}' is not one of this node's: ignored{nearest(name, values)}")
     return values
+
+
+# Parameters every rclpy node may be given that no spec table lists.
+_ROS_BUILTIN = ("use_sim_time", "start_type_description_service")
+
+
+def unknown_overrides(node, specs: Sequence[Param]) -> list:
+    """Names given to `node` (its parameter overrides: --ros-args -p, a params file,
+    parameter_overrides=) that `specs` does not declare, in order."""
+    known = {spec.name for spec in specs}
+    given = getattr(node, "_parameter_overrides", None) or {}
+    return [name for name in given if name not in known and name not in _ROS_BUILTIN
+            and not name.startswith("qos_overrides.")]
 
 
 def _kind(value) -> str:

@@ -1,0 +1,46 @@
+"""A parameter name a node does not declare is reported, not silently ignored: rclpy drops an
+override it was never asked to declare, so a typo in a params file, a `-p` of `ros2 run` or a
+parameters dict would leave the default in force unseen. The nodes log each unknown name with
+the nearest known one (and list them in `node.unknown_parameters`); the fast replay API
+(foa_bringup.direct_replay.replay_direct) refuses them, as `foa replay -p` does."""
+
+import pytest
+from rclpy.parameter import Parameter
+
+from foa_bringup.direct_replay import replay_direct
+from foa_common.params import ParameterError
+from foa_estimator import node as estimator_node
+from foa_estimator.node import EstimatorNode
+from foa_planner import node as planner_node
+from foa_planner.node import PlannerNode
+
+
+@pytest.mark.parametrize("module, node_class, typo, known", [
+    (estimator_node, EstimatorNode, "window_sise", "window_size"),
+    (planner_node, PlannerNode, "particlez", "particles")])
+def test_a_node_lists_the_names_it_does_not_declare(ros_context, module, node_class, typo, known):
+    node = node_class(context=ros_context, parameter_overrides=[Parameter(typo, value=10),
+                                                                Parameter("use_sim_time", value=True)])
+    try:
+        assert node.unknown_parameters == [typo]
+        default = next(spec.default for spec in module.PARAMS if spec.name == known)
+        assert node.get_parameter(known).value == default != 10     # the typo did not reach it
+    finally:
+        node.destroy_node()
+
+
+def test_a_node_given_only_its_own_names_lists_none(ros_context):
+    node = EstimatorNode(context=ros_context, parameter_overrides=[Parameter("window_size", value=10)])
+    try:
+        assert node.unknown_parameters == []
+        assert node.get_parameter("window_size").value == 10
+    finally:
+        node.destroy_node()
+
+
+def test_replay_direct_refuses_an_unknown_name(ros_context, tmp_path):
+    # Refused before the bag is opened: no bag is needed.
+    with pytest.raises(ParameterError, match=r"unknown parameter 'gate_probabilty'.*gate_probability"):
+        replay_direct(tmp_path / "no_bag", {"gate_probabilty": 0.999}, context=ros_context)
+    with pytest.raises(ParameterError, match="window_size"):
+        replay_direct(tmp_path / "no_bag", {"window_size": 3}, context=ros_context)
