@@ -6,7 +6,10 @@ Prints, in one run:
    estimate, the first ping whose window of N FOAs is observable at the truth (window Fisher
    information full rank), their difference (target <= 20 pings), the second-half position
    RMSE over the posterior CRLB (target <= 1.5), the fraction of second-half estimates whose
-   covariance covers the truth (3-dof, 99.7 %); then, after each fault (late start, clock
+   covariance covers the truth (3-dof, 99.7 %), the mean NIS of the second half's FOAs (1 dof:
+   about 1 when the filter's innovation variance S is right; below 1 where S is conservative:
+   the GPS associator takes the larger of the two samples' covariances, twice the interpolated
+   one for white GPS noise halfway between samples); then, after each fault (late start, clock
    jump -100 s, one-hour gap, 3000-FOA burst, a stamp in 2038, stamps swapped in pairs), the
    pings to an estimate that covers the truth again and to TRACKING (target: within 30 pings);
 2. the median time of `FoaTracker.add_foa` in steady state per method, and of FilterPy's
@@ -77,7 +80,8 @@ def foreign_accuracy(seeds, context):
     from test_estimator_foreign import COVER_3DOF, _nees, _scored
 
     print("foreign bags (defaults + datum), seeds", list(seeds))
-    print(f"{'geometry':22s} {'first est':>9s} {'observable':>10s} {'delay':>6s} {'RMSE/PCRLB':>10s} {'covered':>8s}")
+    print(f"{'geometry':22s} {'first est':>9s} {'observable':>10s} {'delay':>6s} {'RMSE/PCRLB':>10s} {'covered':>8s} "
+          f"{'mean NIS':>8s}")
     ratios = []
     for name, (geometry, extra) in FOREIGN.items():
         for seed in seeds:
@@ -93,12 +97,16 @@ def foreign_accuracy(seeds, context):
             rmse = math.sqrt(np.mean([r[2] @ r[2] for r in second]))
             pcrlb = math.sqrt(np.mean([bound.position_std[r[0]] ** 2 for r in second]))
             covered = np.mean([_nees(r) <= COVER_3DOF for r in second])
+            # The innovations' consistency over the second half (1 dof: mean 1): what the filter's
+            # S says of the FOAs it took, independent of the truth.
+            nis = [e.normalized_innovation_squared for e in result.estimates[len(result.estimates) // 2:]
+                   if math.isfinite(e.normalized_innovation_squared)]
             first = rows[0][0] if rows else None
             obs = first_observable_ping(data, 8)
             delay = None if first is None or obs is None else first - obs
             ratios.append(rmse / pcrlb)
             print(f"{name + ' #' + str(seed):22s} {first!s:>9s} {obs!s:>10s} {delay!s:>6s} {rmse / pcrlb:10.2f} "
-                  f"{covered:8.2f}")
+                  f"{covered:8.2f} {statistics.fmean(nis) if nis else math.nan:8.2f}")
     print(f"RMSE/PCRLB over all: median {statistics.median(ratios):.2f}, max {max(ratios):.2f} (target <= 1.5)")
 
 
