@@ -4,11 +4,12 @@ parameters dict would leave the default in force unseen. The nodes log each unkn
 the nearest known one (and list them in `node.unknown_parameters`); the fast replay API
 (foa_bringup.direct_replay.replay_direct) refuses them, as `foa replay -p` does."""
 
+import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
 from foa_bringup.direct_replay import replay_direct
-from foa_common.params import ParameterError
+from foa_common.params import ParameterError, check_values
 from foa_estimator import node as estimator_node
 from foa_estimator.node import EstimatorNode
 from foa_planner import node as planner_node
@@ -44,3 +45,21 @@ def test_replay_direct_refuses_an_unknown_name(ros_context, tmp_path):
         replay_direct(tmp_path / "no_bag", {"gate_probabilty": 0.999}, context=ros_context)
     with pytest.raises(ParameterError, match="window_size"):
         replay_direct(tmp_path / "no_bag", {"window_size": 3}, context=ros_context)
+    # The lockstep wiring is the replay's: a value for it would be overwritten, so it is refused.
+    with pytest.raises(ParameterError, match=r"\['step_period'\] are set by the replay"):
+        replay_direct(tmp_path / "no_bag", {"step_period": 3.0}, context=ros_context)
+
+
+def test_numpy_scalars_are_the_numbers_they_hold():
+    # A study sweeping a parameter over np.arange / np.linspace hands numpy scalars.
+    values = check_values(estimator_node.PARAMS, {"window_size": np.int64(10), "sound_speed": np.float64(1490.0),
+                                                  "datum": np.array([59.9, 10.7, 0.0])})
+    assert values == {"window_size": 10, "sound_speed": 1490.0, "datum": [59.9, 10.7, 0.0]}
+    assert type(values["window_size"]) is int
+
+
+def test_the_unknown_name_is_reported_even_when_a_known_one_is_refused(ros_context, capfd):
+    with pytest.raises(ParameterError, match="window_size"):
+        EstimatorNode(context=ros_context, parameter_overrides=[Parameter("windw_size", value=10),
+                                                                Parameter("window_size", value=-1)])
+    assert "parameter 'windw_size' is not one of this node's" in capfd.readouterr().err

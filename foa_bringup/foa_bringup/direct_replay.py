@@ -33,12 +33,16 @@ def replay_direct(bag, parameters=None, context=None) -> DirectReplayResult:
     needs one, no message travels over it)."""
     from rclpy.parameter import Parameter
 
-    from foa_common.params import check_values
+    from foa_common.params import ParameterError, check_values
     from foa_estimator.node import PARAMS, EstimatorNode
     from foa_interfaces.msg import AuvStateEstimate
 
-    # An unknown name (a typo) is refused, as `foa replay -p` refuses it, not left unused.
+    # An unknown name (a typo) is refused, as `foa replay -p` refuses it, not left unused; so
+    # is the lockstep wiring, which the replay sets below (a value given here would be lost).
     parameters = check_values(PARAMS, dict(parameters or {}))
+    wiring = sorted(set(parameters) & {"lockstep", "lockstep_upstream", "step_period"})
+    if wiring:
+        raise ParameterError(f"estimator parameters {wiring} are set by the replay (the lockstep wiring)")
     bus = DirectBus()
     estimator = EstimatorNode(bus=bus, context=context, parameter_overrides=[
         *(Parameter(k, value=v) for k, v in (parameters or {}).items()),

@@ -87,6 +87,13 @@ class Param:
 def declare_all(node, specs: Sequence[Param]) -> dict:
     """Declare every spec on `node`, check the values, and return {name: value}."""
     values = {}
+    # Reported first: a bad value among the known names below stops the node, and its unknown
+    # ones would go unseen.
+    node.unknown_parameters = unknown_overrides(node, specs)
+    for name in node.unknown_parameters:
+        # A typo in a params file or a -p would otherwise leave the default in force unseen.
+        node.get_logger().warning(f"parameter '{name}' is not one of this node's: ignored"
+                                  f"{nearest(name, [spec.name for spec in specs])}")
     for spec in specs:
         try:
             param = node.declare_parameter(spec.name, spec.default, spec.descriptor())
@@ -103,10 +110,6 @@ def declare_all(node, specs: Sequence[Param]) -> dict:
                 value = [float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value]
         spec.check(value)
         values[spec.name] = value
-    node.unknown_parameters = unknown_overrides(node, specs)
-    for name in node.unknown_parameters:
-        # A typo in a params file or a -p would otherwise leave the default in force unseen.
-        node.get_logger().warning(f"parameter '{name}' is not one of this node's: ignored{nearest(name, values)}")
     return values
 
 
@@ -156,6 +159,8 @@ def coerce(spec: Param, value, label: str | None = None):
     the parameter (as `label`) and the reason otherwise."""
     label = label or spec.name
     default = spec.default
+    if type(value).__module__ == "numpy" and getattr(value, "ndim", None) in (0, 1):
+        value = value.tolist()      # a numpy scalar or vector: the Python number(s) it holds
 
     def refuse(why):
         raise ParameterError(f"parameter '{label}' = {value!r} refused: {why} ({spec.description})")
