@@ -63,3 +63,21 @@ def test_the_unknown_name_is_reported_even_when_a_known_one_is_refused(ros_conte
         EstimatorNode(context=ros_context, parameter_overrides=[Parameter("windw_size", value=10),
                                                                 Parameter("window_size", value=-1)])
     assert "parameter 'windw_size' is not one of this node's" in capfd.readouterr().err
+
+
+def test_ros_own_parameters_are_named_as_such(tmp_path):
+    # foa replay --params-file: a '/**:' section with ROS's own parameters (what such a section
+    # usually holds, and what the nodes accept) is read for the estimator's names alone.
+    import yaml
+
+    from foa_bringup.cli import _params_file_values
+
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump({
+        "/**": {"ros__parameters": {"use_sim_time": True,
+                                    "qos_overrides": {"/auv/estimate": {"publisher": {"depth": 5}}}}},
+        "estimator": {"ros__parameters": {"window_size": 10}}}))
+    assert _params_file_values(path) == {"window_size": 10}
+    # On the command line, the refusal says what the name is instead of "unknown".
+    with pytest.raises(ParameterError, match="'estimator.use_sim_time' is ROS's own"):
+        check_values(estimator_node.PARAMS, {"use_sim_time": True}, "estimator.")

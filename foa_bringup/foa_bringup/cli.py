@@ -187,7 +187,11 @@ def _params_file_values(path) -> dict:
     if not found:
         raise BadInput(f"--params-file {path}: no section for the estimator (has: {sorted(map(str, data))}; "
                        "expected 'estimator:' or '/**:')")
-    return values
+    # ROS's own (use_sim_time, qos_overrides: what a '/**:' section usually holds) are for the
+    # nodes a live launch starts; the replay sets the estimator's clock and QoS itself.
+    from foa_common.params import is_ros_parameter
+
+    return {name: value for name, value in values.items() if not is_ros_parameter(str(name))}
 
 
 def _bag_estimator_params(bag) -> dict:

@@ -117,13 +117,18 @@ def declare_all(node, specs: Sequence[Param]) -> dict:
 _ROS_BUILTIN = ("use_sim_time", "start_type_description_service")
 
 
+def is_ros_parameter(name: str) -> bool:
+    """ROS's own parameters (use_sim_time, the QoS overrides, ...), which rclpy handles for
+    every node and no node's table lists."""
+    return name in _ROS_BUILTIN or name == "qos_overrides" or name.startswith("qos_overrides.")
+
+
 def unknown_overrides(node, specs: Sequence[Param]) -> list:
     """Names given to `node` (its parameter overrides: --ros-args -p, a params file,
     parameter_overrides=) that `specs` does not declare, in order."""
     known = {spec.name for spec in specs}
     given = getattr(node, "_parameter_overrides", None) or {}
-    return [name for name in given if name not in known and name not in _ROS_BUILTIN
-            and not name.startswith("qos_overrides.")]
+    return [name for name in given if name not in known and not is_ros_parameter(name)]
 
 
 def _kind(value) -> str:
@@ -207,6 +212,10 @@ def check_values(specs: Sequence[Param], values: dict, prefix: str = "") -> dict
     table = {spec.name: spec for spec in specs}
     out = {}
     for name, value in values.items():
+        if name not in table and is_ros_parameter(name.split(".", 1)[0]):
+            raise ParameterError(f"parameter '{prefix}{name}' is ROS's own, not one of this node's: the nodes foa "
+                                 "starts take their time from the lockstep clock or the bag, their QoS from "
+                                 "foa_common.qos")
         if name not in table:
             raise ParameterError(f"unknown parameter '{prefix}{name}'{nearest(name, table, prefix)}")
         out[name] = coerce(table[name], value, f"{prefix}{name}")
