@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087867131
-  rmse_position: 2.854511980920923
-  rmse_velocity: 0.1084792793567851
-  final_position_error: 0.9499890114265268
-  mean_nees6: 2.48326721623388
-  mean_nees3: 1.7366651445342545
+  rmse_position: 2.671979781275039
+  rmse_velocity: 0.09783324120792164
+  final_position_error: 1.8138238225051857
+  mean_nees6: 2.698018911768132
+  mean_nees3: 1.8920929046233805
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.4559449342139876
-  usv_matr: 0.1113955201430567
+  usv_mas: 2.472951192871643
+  usv_matr: 0.10905095895250735
   auv_mas: 1.9995357598460441
   auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1580.7582979488918
-  sse_velocity: 2.28294428565488
+  sse_position: 1385.058334599266
+  sse_velocity: 1.8568405585379912
 steps: 201
 sim_time: 600.0
-wall_time: 8.249512606998906
-real_time_factor: 72.73156955854078
+wall_time: 10.6468741890003
+real_time_factor: 56.35456842533965
 interrupted: false
 recording:
   recorded:
