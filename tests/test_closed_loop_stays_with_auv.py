@@ -7,10 +7,7 @@ uncertain estimate and stays within a few hundred metres (~140 m). The run with 
 the same test failing, so the bound is seen to separate the two. The AUV runs without its
 autopilot (auv_sim autopilot_time_constant 0, eqs. 4-6 alone): that is the truth on which this
 seed's track goes wrong; with the autopilot (the default since) it holds, and there would be
-no poor estimate to home on. For the same reason the initial fit keeps the velocity wander it
-had then (estimator init_accel_noise_variance 1e-6, the simulated AUV's own noise): with the
-run config's 1e-4 this seed's track holds even without the autopilot (median separation 71 m
-without homing)."""
+no poor estimate to home on."""
 
 import numpy as np
 
@@ -23,8 +20,7 @@ SEPARATION_BOUND = 300.0   # [m] median horizontal USV-AUV distance over the sec
 
 def _median_separation(*overrides):
     cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.mode=optimized", "run.seed=101",
-                                                       "run.duration=900", "auv_sim.autopilot_time_constant=0",
-                                                       "estimator.init_accel_noise_variance=1e-6", *overrides])
+                                                       "run.duration=900", "auv_sim.autopilot_time_constant=0", *overrides])
     outcome = run_direct(cfg)
     assert not outcome.interrupted, f"run interrupted after {outcome.steps_done} steps"
     t = tables.from_messages(outcome.messages)

@@ -26,7 +26,6 @@ RUN_CHANNELS = {"/foa/auv/estimate": "foxglove.Odometry", "/foa/auv/estimate/ell
                 "/foa/usv": "foxglove.Odometry", "/foa/usv/gps": "foxglove.LocationFix",
                 "/foa/planner/path": "foxglove.SceneUpdate", "/foa/tracks": "foxglove.SceneUpdate"}
 WAIT_S = 90.0
-STATUS_TOPIC = "/foa/auv/estimate/status"
 
 
 # The live command starts with SIGINT as a terminal delivers Ctrl-C (default), whatever the
@@ -77,17 +76,16 @@ class Command:
         return self.proc.returncode, "".join(self.seen)
 
 
-async def _receive(port, wanted, timeout_s, until=None):
+async def _receive(port, wanted, timeout_s):
     """{topic: [payload bytes]} and {topic: schemaName} from a Foxglove WebSocket server on
-    127.0.0.1:port, subscribing to every advertised channel, until each of `wanted` has a message
-    (and until(received) holds, where given)."""
+    127.0.0.1:port, subscribing to every advertised channel, until each of `wanted` has a message."""
     import websockets
 
     received, schemas, by_sub = {}, {}, {}
     deadline = time.monotonic() + timeout_s
     async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
                                   open_timeout=10, max_size=None) as ws:
-        while set(wanted) - set(received) or (until is not None and not until(received)):
+        while set(wanted) - set(received):
             left = deadline - time.monotonic()
             if left <= 0:
                 break
@@ -111,13 +109,8 @@ async def _receive(port, wanted, timeout_s, until=None):
     return received, schemas
 
 
-def receive(port, wanted, timeout_s=WAIT_S, until=None):
-    return asyncio.run(_receive(port, wanted, timeout_s, until))
-
-
-def _tracked(received):
-    """Some estimate status on the wire is past initialising (the first ones may not be)."""
-    return any(json.loads(p)["status"] in ("tracking", "degraded") for p in received.get(STATUS_TOPIC, ()))
+def receive(port, wanted, timeout_s=WAIT_S):
+    return asyncio.run(_receive(port, wanted, timeout_s))
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +121,7 @@ def runs(tmp_path_factory):
     live = Command("run", "--steps", str(STEPS), "--seed", str(SEED), "--out", str(base / "live"),
                    "--no-progress", "--no-figures", "--foxglove", "--foxglove-port", "0", "--foxglove-hold", "60")
     port = int(live.wait_line(r"live view on ws://127\.0\.0\.1:(\d+)", 60).group(1))
-    received, schemas = receive(port, RUN_CHANNELS, until=_tracked)
+    received, schemas = receive(port, RUN_CHANNELS)
     live.wait_line(r"live view: holding", 120)
     live.proc.send_signal(signal.SIGINT)          # ends the hold
     live_rc, live_out = live.finish(180)
@@ -149,7 +142,7 @@ def test_run_serves_every_channel_with_foxglove_schemas(runs):
     for topic, schema in RUN_CHANNELS.items():
         assert schemas[topic] == schema, topic
         assert all(len(p) > 0 for p in received[topic]), topic
-    status = [json.loads(p) for p in received[STATUS_TOPIC]]
+    status = [json.loads(p) for p in received["/foa/auv/estimate/status"]]
     assert {"status", "x", "y", "std_x", "track_id"} <= set(status[-1])
     assert any(s["status"] in ("tracking", "degraded") for s in status)
 

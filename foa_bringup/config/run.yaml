@@ -31,11 +31,7 @@ nodes:
     # so sigma_u_a^2 = (0.1 m/s^2)^2. With the paper-like 1e-6 the filter is over-confident in
     # every turning case (NEES in the hundreds); see docs/results.md.
     accel_noise_variance: 1.0e-2     # m^2/s^4
-    # The initial constant-velocity fit's velocity wander: the estimator's own default for an
-    # AUV on a leg under speed/heading control (what a foreign bag's replay uses), not the
-    # simulated AUV's 1e-6 above, which made the first fit over-confident when the AUV turned
-    # during it (case 4: a turn at t = 20 s, a track born at 30 s with a 1.1 m/s cross-range
-    # velocity error and a 0.35 m/s std). With the filter's 1e-2 its velocity could wander
-    # 1 m/s over the fit and nothing would initialise.
-    init_accel_noise_variance: 1.0e-4   # m^2/s^4
+    # The initial constant-velocity fit over ~12 pings assumes the steady AUV above: with the
+    # filter's 1e-2 its velocity could wander 1 m/s over the fit and nothing would initialise.
+    init_accel_noise_variance: 1.0e-6   # m^2/s^4
   planner: {}
