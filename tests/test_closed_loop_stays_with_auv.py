@@ -1,13 +1,15 @@
 """The USV stays with the AUV when the estimate is poor (issue 11: the closed loop holds for
-hours): case 4, optimized, seed 101, 900 s on the fast path. The track goes wrong in the tight
-turns (issue 13) and falls back to an uncertain estimate; without homing the planner circles
-while the AUV leaves (median separation over the second half ~640 m, up to 1 km, and growing:
-1.5-1.9 km after 25-30 min, benchmarks/bench_long_run.py); with it the USV closes on the
-uncertain estimate and stays within a few hundred metres (~140 m). The run with homing off is
-the same test failing, so the bound is seen to separate the two. The AUV runs without its
-autopilot (auv_sim autopilot_time_constant 0, eqs. 4-6 alone): that is the truth on which this
-seed's track goes wrong; with the autopilot (the default since) it holds, and there would be
-no poor estimate to home on."""
+hours): case 4, optimized, seed 103, 900 s on the fast path, half the pings lost (usv_sim
+ping_loss_probability 0.5) and the AUV without its autopilot (auv_sim autopilot_time_constant
+0, eqs. 4-6 alone). The track is lost and re-initialised again and again; without homing the
+planner's safe pattern circles while the AUV leaves (median separation over the second half
+812 m), with it the USV closes on the uncertain estimate and stays with the AUV (86 m). The
+run with homing off is the same test failing, so the bound is seen to separate the two.
+
+(Until session 13 the premise was the same run with every ping heard, seed 101, whose track
+went wrong in the tight turns: since the IMM's models start from the batch with their own
+process noise and a track faster than search_max_speed is re-initialised, that run holds
+without homing, and so do seeds 101-112: 43-60 m.)"""
 
 import numpy as np
 
@@ -19,8 +21,9 @@ SEPARATION_BOUND = 300.0   # [m] median horizontal USV-AUV distance over the sec
 
 
 def _median_separation(*overrides):
-    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.mode=optimized", "run.seed=101",
-                                                       "run.duration=900", "auv_sim.autopilot_time_constant=0", *overrides])
+    cfg = runconfig.apply_overrides(runconfig.load(), ["run.case=case4", "run.mode=optimized", "run.seed=103",
+                                                       "run.duration=900", "auv_sim.autopilot_time_constant=0",
+                                                       "usv_sim.ping_loss_probability=0.5", *overrides])
     outcome = run_direct(cfg)
     assert not outcome.interrupted, f"run interrupted after {outcome.steps_done} steps"
     t = tables.from_messages(outcome.messages)

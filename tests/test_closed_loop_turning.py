@@ -7,8 +7,10 @@ kept as a strict xfail so that the day it holds is noticed.
 
 The run pins usv_sim's default disturbance, `literal` (0.42 rad of heading noise per step),
 with which the 20 m was measured. With the calibrated form, `velocity`, the steadier USV
-gives the estimator less geometry and case4 reaches ~110 m (docs/simulator.md): a strict
-xfail below, so that the day the planner earns that geometry itself is noticed."""
+gives the estimator less geometry: case4 reached ~110 m (docs/simulator.md) until the IMM's
+models started from the batch with their own process noise and a track faster than
+search_max_speed was re-initialised (session 13): 14.2 m on this run; over 300 s seeds 1
+and 2 still reach 40-45 m and diverge (not asserted here)."""
 
 import pytest
 
@@ -41,8 +43,6 @@ def test_case4_does_not_diverge(case4_run):
     assert not case4_run.diverged, case4_run.divergence_reason
 
 
-@pytest.mark.xfail(strict=True, reason="issue 11: with usv_sim's calibrated velocity disturbance the USV turns less "
-                   "and case4's position RMSE is ~110 m over 150 s (docs/simulator.md)")
 def test_case4_position_rmse_below_20_m_with_the_velocity_disturbance():
     run = _case4("usv_sim.disturbance_model=velocity")
     assert run.rmse_position < 20.0, f"case4 position RMSE {run.rmse_position:.1f} m"

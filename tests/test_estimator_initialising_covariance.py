@@ -4,10 +4,12 @@ against a turning AUV: a known limit, kept as a strict expected failure.
 The batch fit holds the AUV's velocity constant up to init_accel_variance (or turning at one
 rate, FoaInitiator.refine); a batch the AUV turned through is fitted as well by a straight
 track elsewhere (closed-loop case 4: 1-2 m/s off with a 0.3 m/s std), so the fit's covariance
-does not cover its error. Tried (session 8, not landed): adding the IMM manoeuvre model's
-process noise over the batch span to the published covariance: 17 instead of 24 of the 89
-estimates published with one mode outside, closed-loop case 4 (16 seeds, 300 s) diverged in 11 runs instead of 14
-but with a pooled RMSE of 54 m instead of 44 m."""
+does not cover its error. Since session 13 the published covariance is the IMM's models'
+mixture, each model's with its own process noise over the batch (FoaTracker._seed_models):
+closed-loop case 4 (16 seeds, 300 s) diverged in 10 runs instead of 14. Here it changes
+nothing (25 of 96 outside either way): the estimates outside are fits 75-210 m off with
+2-6 m/s of velocity error early in the batch, or turn fits whose models are the two turn
+models alone, not a manoeuvre the mixture could cover."""
 
 import numpy as np
 import pytest

@@ -31,6 +31,9 @@ estimator:
     search_radius: 600.0  # initial search radius around the USV [m] (>= 10, <= 10000)
     # basis: finer than the basin of attraction of the local fit at the ranges the search covers
     search_grid_step: 10.0  # initial search grid step [m] (>= 0.5, <= 500)
+    # basis: survey AUVs run at 1-2.5 m/s; twice that is no AUV but a track running away (a wrong
+    # turn sense, a diverged velocity); raise it for a faster vehicle
+    search_max_speed: 4.0  # AUV horizontal speed bound: the initial search's velocities are clipped to it, and a track whose estimated speed exceeds it is declared LOST and re-initialised [m/s] (> 0.1, <= 50)
     # basis: TRACKING means metre-level: a 10 m horizontal std, about the spread of a good
     # window's CRLB at 100-300 m
     tracking_max_position_std: 10.0  # horizontal position std above which the status stays INITIALIZING [m] (>= 0.1, <= 10000)

@@ -40,7 +40,7 @@ class EstimatorConfig:
     time_jump_tolerance: float = 1.0       # [s] a stamp this far before the window: clock reset
     search_radius: float = 600.0           # [m] initial search around the USV (acoustic range of a modem-class link)
     search_grid_step: float = 10.0         # [m]
-    search_max_speed: float = 4.0          # [m/s] AUV speed bound of the search (survey AUVs: 1-2.5 m/s)
+    search_max_speed: float = 4.0          # [m/s] AUV speed bound of the search and of a track (survey AUVs: 1-2.5 m/s)
     search_max_depth: float = 300.0        # [m], used only without a depth report
     init_candidates: int = 8               # grid optima refined by least squares
     init_max_measurements: int = 40        # FOAs the batch initial fit may use (>= window_size)

@@ -18,7 +18,12 @@ Per FOA (`FoaTracker.add_foa`):
 - gating with widening and re-initialisation after runs of rejections; a consistency monitor
   (summed NIS of the last `consistency_window` accepted FOAs against its chi-square band) that
   degrades the status and, if it persists, re-initialises from the recent FOAs; a gap of
-  `lost_missed_pings` measured ping intervals re-initialises too;
+  `lost_missed_pings` measured ping intervals re-initialises too, and so does an estimated
+  speed above `search_max_speed` (a track running away, caught before the NIS monitor);
+- at the end of the batch phase the IMM's models start from the batch fit, each with its own
+  motion's process noise over the batch (a manoeuvre model's covariance says the AUV may have
+  manoeuvred while the batch was collected), and the estimates published while initialising
+  carry that mixture's covariance;
 - output checks: an estimate whose horizontal std exceeds `max_position_std`, or that jumps
   more than `max_jump` beyond what `search_max_speed` allows, is never published as a
   position: the status becomes LOST and the estimate carries the last good one (or none).
@@ -44,6 +49,7 @@ from foa_estimator.updaters import make_updater
 from foa_model import chi_square as chi2
 from foa_model import compiled
 from foa_model.measurement_model import MeasurementModelError
+from foa_model.motion import accumulated_process_noise
 from foa_model.state_layout import STATE_DIM
 
 
@@ -357,6 +363,12 @@ class FoaTracker:
         elif inconsistent_for >= cfg.consistency_reinit_after:
             lost_reason = "innovations inconsistent with the track: re-initialising"
             self.counters["lost_inconsistent_reinitialise"] += 1
+        elif math.hypot(hyps[0].x[3], hyps[0].x[4]) > cfg.search_max_speed:
+            # Faster than any AUV the search allows for: a track running away (a wrong turn
+            # sense, a diverged velocity) is not followed until the NIS monitor catches up.
+            lost_reason = (f"estimated speed {math.hypot(hyps[0].x[3], hyps[0].x[4]):.1f} m/s above "
+                           f"search_max_speed {cfg.search_max_speed:g} m/s: re-initialising")
+            self.counters["lost_implausible_speed_reinitialise"] += 1
         elif rejections == cfg.widen_after_rejections:
             self.counters["covariance_widened"] += 1
             hyps = [replace(h, P=h.P * cfg.covariance_inflation) for h in hyps]
@@ -714,11 +726,13 @@ class FoaTracker:
                 self.counters["init_batch_not_gaussian"] += 1
                 curved = (f"initialising: the batch fit is not Gaussian yet (chi-square {departure:.3g} x its "
                           "quadratic at 2 sigma)")
+        batch_used = list(self._batch)
         if done:
             self.counters["init_batch_done"] += 1
             if resolved:
                 hyps = hyps[:1] if resolved_for >= cfg.runner_up_probation else hyps
             self._batch = []
+        hyps = [self._seed_models(h, [o.time for o in batch_used]) for h in hyps]
         depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, 0, (),
                                 obs.time if accepted else state.last_accepted, resolved_for, 0, not done, False)
@@ -726,6 +740,26 @@ class FoaTracker:
         if not reason and len(hyps) > 1 and not resolved:
             reason = f"ambiguous: {len(hyps)} hypotheses"
         return self._estimate(obs.time, float("nan"), accepted, 0, reason or curved, initialising=bool(curved))
+
+    def _seed_models(self, h: GaussianHypothesis, times) -> GaussianHypothesis:
+        """At the end of the batch phase: the IMM's models start from the batch fit, each with
+        the covariance of its own motion (the fit's, plus the process noise the batch's span
+        adds at that model's acceleration noise beyond the fit's own): a manoeuvre model says
+        the AUV may have manoeuvred during the batch, which a fit at the steady noise cannot
+        see. The mode's (x, P) is their moment match."""
+        cfg = self.config
+        if cfg.motion_model != "imm" or len(times) < 2:
+            return h
+        mot = imm.motion(cfg)
+        means, covs, mu = imm._models_of(h, mot)
+        means, covs = means.copy(), covs.copy()
+        for j in range(mot.size):
+            extra = float(mot.accel_variances[j]) - cfg.init_accel_variance
+            if extra > 0.0:
+                covs[j, :6, :6] += accumulated_process_noise(times, extra)
+        x, P = imm.combine(means[:, :6].copy(), covs[:, :6, :6].copy(), mu)
+        return replace(h, x=x, P=P, model_means=means, model_covariances=covs,
+                       model_probabilities=tuple(float(m) for m in mu), model_anchor=(x, P))
 
     def _restart(self, seed_pool):
         """Drop the track; the next FOAs (after seed_pool, the recent ones) re-initialise it."""
