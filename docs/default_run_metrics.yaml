@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087867131
-  rmse_position: 2.671979781275039
-  rmse_velocity: 0.09783324120792164
-  final_position_error: 1.8138238225051857
-  mean_nees6: 2.698018911768132
-  mean_nees3: 1.8920929046233805
+  rmse_position: 2.7450996044166915
+  rmse_velocity: 0.0981276174894128
+  final_position_error: 0.6066209027348257
+  mean_nees6: 2.649971963950648
+  mean_nees3: 1.837111910035596
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.472951192871643
-  usv_matr: 0.10905095895250735
+  usv_mas: 2.4627050076351376
+  usv_matr: 0.11048914997792107
   auv_mas: 1.9995357598460441
   auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1385.058334599266
-  sse_velocity: 1.8568405585379912
+  sse_position: 1461.9009366047235
+  sse_velocity: 1.8680316869448115
 steps: 201
 sim_time: 600.0
-wall_time: 10.6468741890003
-real_time_factor: 56.35456842533965
+wall_time: 11.047479940999892
+real_time_factor: 54.31102868747955
 interrupted: false
 recording:
   recorded:
