@@ -41,4 +41,4 @@ def test_a_track_faster_than_the_bound_is_lost_and_reinitialised():
         f"{len(lost)} LOST estimates name the speed bound, counter {tracker.counters['lost_implausible_speed_reinitialise']}"
     assert tracker.track_id > 1, "the track was not re-initialised"
     for e in lost:
-        assert f"above search_max_speed {bound:g} m/s at 3 sigma" in e.reason, e.reason
+        assert f"above search_max_speed {bound:g} m/s" in e.reason, e.reason

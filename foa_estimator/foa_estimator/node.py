@@ -237,6 +237,10 @@ class EstimatorNode(Node):
     def _publish(self, estimate, foa_msg):
         x, P = estimate.x, estimate.P
         self._last_status = (estimate.status, estimate.reason)
+        if estimate.status == STATUS_LOST:
+            # (the reason is also in the message; the console says why a track was dropped)
+            self.get_logger().warn(f"track {estimate.track_id} lost at t={estimate.time:.3f}: {estimate.reason}",
+                                   throttle_duration_sec=5.0)
         if x is None:                 # LOST before any good estimate: nothing to carry
             self.counters["lost_without_estimate"] += 1
             return

@@ -19,8 +19,7 @@ Per FOA (`FoaTracker.add_foa`):
   (summed NIS of the last `consistency_window` accepted FOAs against its chi-square band) that
   degrades the status and, if it persists, re-initialises from the recent FOAs; a gap of
   `lost_missed_pings` measured ping intervals re-initialises too, and so does an estimated
-  speed above `search_max_speed` by more than 3 sigma (a track running away, caught before
-  the NIS monitor);
+  speed above `search_max_speed` (a track running away, caught before the NIS monitor);
 - at the end of the batch phase the IMM's models start from the batch fit, each with its own
   motion's process noise over the batch (a manoeuvre model's covariance says the AUV may have
   manoeuvred while the batch was collected), and the estimates published while initialising
@@ -52,18 +51,6 @@ from foa_model import compiled
 from foa_model.measurement_model import MeasurementModelError
 from foa_model.motion import accumulated_process_noise
 from foa_model.state_layout import STATE_DIM
-
-
-def _speed_beyond(h: GaussianHypothesis, bound: float) -> bool:
-    """Whether the mode's horizontal speed exceeds bound by more than 3 of its standard
-    deviations along its velocity (the speed's linearised std)."""
-    v = np.asarray(h.x[3:5], dtype=float)
-    speed = float(np.hypot(v[0], v[1]))
-    if speed <= bound:
-        return False
-    u = v / speed
-    std = math.sqrt(max(float(u @ h.P[3:5, 3:5] @ u), 0.0))
-    return speed - 3.0 * std > bound
 
 
 @dataclass(frozen=True)
@@ -376,13 +363,12 @@ class FoaTracker:
         elif inconsistent_for >= cfg.consistency_reinit_after:
             lost_reason = "innovations inconsistent with the track: re-initialising"
             self.counters["lost_inconsistent_reinitialise"] += 1
-        elif _speed_beyond(hyps[0], cfg.search_max_speed):
-            # Faster than any AUV the search allows for, at 3 sigma: a track running away (a
-            # wrong turn sense, a diverged velocity) is not followed until the NIS monitor
-            # catches up; a fast AUV near the bound with an uncertain velocity is not dropped.
+        elif math.hypot(hyps[0].x[3], hyps[0].x[4]) > cfg.search_max_speed:
+            # Faster than any AUV the search allows for: a track running away (a wrong turn
+            # sense, a diverged velocity) is not followed until the NIS monitor catches up.
             lost_reason = (f"estimated speed {math.hypot(hyps[0].x[3], hyps[0].x[4]):.1f} m/s above "
-                           f"search_max_speed {cfg.search_max_speed:g} m/s at 3 sigma: re-initialising "
-                           "(a faster vehicle: raise search_max_speed)")
+                           f"search_max_speed {cfg.search_max_speed:g} m/s: re-initialising (a faster "
+                           "vehicle: raise search_max_speed)")
             self.counters["lost_implausible_speed_reinitialise"] += 1
         elif rejections == cfg.widen_after_rejections:
             self.counters["covariance_widened"] += 1
