@@ -51,6 +51,12 @@ FOREIGN = {
     "f0_9kHz": ("weave_ahead", {"carrier_frequency": 9000.0}),
     "northern_datum_15kHz": ("circle", {"carrier_frequency": 15000.0, "datum": (64.1, -21.9, 30.0)}),
     "diving": ("weave", {"dive_rate": 0.2, "start_depth": 40.0}),
+    # faster AUVs than the generator's 1.5 m/s (the survey's legs are joined by turns: issue 13)
+    "weave_3.5mps": ("weave", {"auv_speed": 3.5}),
+    "survey_3mps": ("survey", {"auv_speed": 3.0}),
+    "survey_3.6mps": ("survey", {"auv_speed": 3.6}),
+    "weave_ahead_2.5mps": ("weave_ahead", {"auv_speed": 2.5}),
+    "circle_3mps": ("circle", {"auv_speed": 3.0}),
 }
 
 
