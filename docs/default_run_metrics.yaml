@@ -22,8 +22,8 @@ metrics:
   sse_velocity: 1.8680316869448115
 steps: 201
 sim_time: 600.0
-wall_time: 11.047479940999892
-real_time_factor: 54.31102868747955
+wall_time: 7.9978071100003945
+real_time_factor: 75.02056398056472
 interrupted: false
 recording:
   recorded:

@@ -733,7 +733,9 @@ class FoaTracker:
             if resolved:
                 hyps = hyps[:1] if resolved_for >= cfg.runner_up_probation else hyps
             self._batch = []
-        hyps = [self._seed_models(h, [o.time for o in batch_used]) for h in hyps]
+        if accepted:
+            # (a failed fit's modes are the predicted ones, whose covariance already holds it)
+            hyps = [self._seed_models(h, [o.time for o in batch_used]) for h in hyps]
         depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, 0, (),
                                 obs.time if accepted else state.last_accepted, resolved_for, 0, not done, False)
