@@ -45,7 +45,7 @@ def replay_direct(bag, parameters=None, context=None) -> DirectReplayResult:
         raise ParameterError(f"estimator parameters {wiring} are set by the replay (the lockstep wiring)")
     bus = DirectBus()
     estimator = EstimatorNode(bus=bus, context=context, parameter_overrides=[
-        *(Parameter(k, value=v) for k, v in (parameters or {}).items()),
+        *(Parameter(k, value=v) for k, v in parameters.items()),
         Parameter("lockstep", value=True), Parameter("step_period", value=0.0),
         Parameter("lockstep_upstream", value=[PLAYER])])
     try:

@@ -363,10 +363,10 @@ class FoaTracker:
         elif inconsistent_for >= cfg.consistency_reinit_after:
             lost_reason = "innovations inconsistent with the track: re-initialising"
             self.counters["lost_inconsistent_reinitialise"] += 1
-        elif math.hypot(hyps[0].x[3], hyps[0].x[4]) > cfg.search_max_speed:
+        elif (speed := math.hypot(hyps[0].x[3], hyps[0].x[4])) > cfg.search_max_speed:
             # Faster than any AUV the search allows for: a track running away (a wrong turn
             # sense, a diverged velocity) is not followed until the NIS monitor catches up.
-            lost_reason = (f"estimated speed {math.hypot(hyps[0].x[3], hyps[0].x[4]):.1f} m/s above "
+            lost_reason = (f"estimated speed {speed:.1f} m/s above "
                            f"search_max_speed {cfg.search_max_speed:g} m/s: re-initialising (a faster "
                            "vehicle: raise search_max_speed)")
             self.counters["lost_implausible_speed_reinitialise"] += 1
@@ -727,15 +727,16 @@ class FoaTracker:
                 self.counters["init_batch_not_gaussian"] += 1
                 curved = (f"initialising: the batch fit is not Gaussian yet (chi-square {departure:.3g} x its "
                           "quadratic at 2 sigma)")
-        batch_used = list(self._batch)
+        batch_times = [o.time for o in self._batch]
         if done:
             self.counters["init_batch_done"] += 1
             if resolved:
                 hyps = hyps[:1] if resolved_for >= cfg.runner_up_probation else hyps
             self._batch = []
-        if accepted:
+        if accepted and cfg.motion_model == "imm" and len(batch_times) >= 2:
             # (a failed fit's modes are the predicted ones, whose covariance already holds it)
-            hyps = [self._seed_models(h, [o.time for o in batch_used]) for h in hyps]
+            noises = self._model_batch_noises(batch_times)
+            hyps = [self._seed_models(h, noises) for h in hyps]
         depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, 0, (),
                                 obs.time if accepted else state.last_accepted, resolved_for, 0, not done, False)
@@ -744,22 +745,24 @@ class FoaTracker:
             reason = f"ambiguous: {len(hyps)} hypotheses"
         return self._estimate(obs.time, float("nan"), accepted, 0, reason or curved, initialising=bool(curved))
 
-    def _seed_models(self, h: GaussianHypothesis, times) -> GaussianHypothesis:
-        """At the end of the batch phase: the IMM's models start from the batch fit, each with
-        the covariance of its own motion (the fit's, plus the process noise the batch's span
-        adds at that model's acceleration noise beyond the fit's own): a manoeuvre model says
-        the AUV may have manoeuvred during the batch, which a fit at the steady noise cannot
-        see. The mode's (x, P) is their moment match."""
-        cfg = self.config
-        if cfg.motion_model != "imm" or len(times) < 2:
-            return h
-        mot = imm.motion(cfg)
-        means, covs, mu = imm._models_of(h, mot)
+    def _model_batch_noises(self, times) -> list:
+        """[(model index, the process noise the batch's span adds at that model's acceleration
+        noise beyond the fit's own)] for the models noisier than the fit: one per batch, shared
+        by its hypotheses."""
+        mot = imm.motion(self.config)
+        extras = [(j, float(mot.accel_variances[j]) - self.config.init_accel_variance) for j in range(mot.size)]
+        return [(j, accumulated_process_noise(times, extra)) for j, extra in extras if extra > 0.0]
+
+    def _seed_models(self, h: GaussianHypothesis, noises) -> GaussianHypothesis:
+        """In the batch phase and at its end: the IMM's models start from the batch fit, each
+        with the covariance of its own motion (the fit's, plus its entry of noises,
+        _model_batch_noises): a manoeuvre model says the AUV may have manoeuvred during the
+        batch, which a fit at the steady noise cannot see. The mode's (x, P) is their moment
+        match."""
+        means, covs, mu = imm._models_of(h, imm.motion(self.config))
         means, covs = means.copy(), covs.copy()
-        for j in range(mot.size):
-            extra = float(mot.accel_variances[j]) - cfg.init_accel_variance
-            if extra > 0.0:
-                covs[j, :6, :6] += accumulated_process_noise(times, extra)
+        for j, noise in noises:
+            covs[j, :6, :6] += noise
         x, P = imm.combine(means[:, :6].copy(), covs[:, :6, :6].copy(), mu)
         return replace(h, x=x, P=P, model_means=means, model_covariances=covs,
                        model_probabilities=tuple(float(m) for m in mu), model_anchor=(x, P))
