@@ -51,6 +51,8 @@ FOREIGN = {
     "f0_9kHz": ("weave_ahead", {"carrier_frequency": 9000.0}),
     "northern_datum_15kHz": ("circle", {"carrier_frequency": 15000.0, "datum": (64.1, -21.9, 30.0)}),
     "diving": ("weave", {"dive_rate": 0.2, "start_depth": 40.0}),
+    # the generator's survey AUV (1.5 m/s, legs joined by 90 deg turns at 0.02 rad/s: issue 13)
+    "survey": ("survey", {}),
     # faster AUVs than the generator's 1.5 m/s (the survey's legs are joined by turns: issue 13)
     "weave_3.5mps": ("weave", {"auv_speed": 3.5}),
     "survey_3mps": ("survey", {"auv_speed": 3.0}),

@@ -57,6 +57,13 @@ GEOMETRIES = {
     # PCRLB): only a batch with a Gaussian-looking mode may correct a track now.
     "T0_1s_short_batch": ("weave", 105, {"ping_period": 1.0, "n_pings": 600}),
     "deep_variance_unknown": ("circle", 39, {"start_depth": 120.0, "report_frequency_variance": False}),
+    # A survey (legs joined by 90 deg turns at 0.02 rad/s; the USV circles 10-50 m from an AUV
+    # 80-115 m down). Seed 103 is the benchmark's: two optima of the batch 63 m apart were
+    # merged at the hand-over by their IMM moment matches (the manoeuvre model's spread) and
+    # the track held the wrong one, 30 x the PCRLB (tracker._separating_covariance).
+    "survey_turns": ("survey", 103, {}),
+    # Seed 104: right until a turn, lost in it (SURVEY_TURN_LOST). A strict xfail while open.
+    "survey_turn_lost": ("survey", 104, {}),
 }
 
 
@@ -160,12 +167,22 @@ def _check_geometry(rows, data):
 
 IMM_GHOST_TURN = pytest.mark.xfail(strict=True, reason="issue 10 open: on diving #101 (USV nearly overhead) the "
                                    "IMM's turn models take up a 20 m handover error on a straight leg as a turn and "
-                                   "hold the track ~100 m off with a 5 m std; the batch check, which would correct "
+                                   "hold the track 60-100 m off with a 5-10 m std; the batch check, which would correct "
                                    "it, is skipped while the track turns (checking turning tracks corrected real "
-                                   "turns at T0 1-2 s: FoaTracker._batch_check)")
+                                   "turns at T0 1-2 s: FoaTracker._batch_check; measured: checking it on every "
+                                   "bag fixes diving #101, 22.6 -> 0.9 x, but takes surveys at 1.5 m/s, seeds "
+                                   "100-105, to 11-25 x)")
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=IMM_GHOST_TURN) if n == "diving_auv_overhead" else n
+SURVEY_TURN_LOST = pytest.mark.xfail(strict=True, reason="issue 13 open: on survey #104 the track is right (2-4 m) "
+                                     "until the AUV's second turn; through it the steady constant-velocity model keeps "
+                                     "85-90 % of the probability while the left-turn model's mean is the better one "
+                                     "(1-14 m off against 6-25 m), the IMM's mixing pulls that model onto the steady "
+                                     "one, and the track leaves the turn 30 m off with a 5 m std")
+KNOWN_LIMITS = {"diving_auv_overhead": IMM_GHOST_TURN, "survey_turn_lost": SURVEY_TURN_LOST}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=KNOWN_LIMITS[n]) if n in KNOWN_LIMITS else n
                                   for n in sorted(GEOMETRIES)])
 def test_foreign_geometry_tracked_with_defaults(name, replayed):
     data, rows, _ = replayed[("geometry", name)].result()

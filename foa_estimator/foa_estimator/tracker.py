@@ -96,6 +96,24 @@ def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
     return GaussianHypothesis(x, 0.5 * (P + P.T), top + math.log(total), nis)
 
 
+def _separating_covariance(h: GaussianHypothesis) -> np.ndarray:
+    """The covariance that says whether two modes are one optimum (FoaTracker._reduce): an IMM
+    mode's most precise motion model's, else the mode's own. The moment match of an IMM mode
+    also holds its manoeuvre model's spread, the process noise of an AUV that may have
+    manoeuvred (FoaTracker._seed_models adds a whole batch's worth): where the AUV may have
+    gone, not how well the FOAs tell two optima apart. Tested with the moment match, two
+    optima of the batch 63 m apart (horizontal std: steady model 11-13 m, moment match 35 m,
+    manoeuvre model 80 m) were merged at the hand-over into one mode between them, which the
+    filter then pulled onto the wrong optimum (foreign survey #103: 30 x the posterior CRLB,
+    the truth covered in 1 % of the second half; 1.7 x and 100 % now)."""
+    current = len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P
+    if h.model_covariances is None or not len(h.model_covariances) or not current:
+        # (no models, or models from before the mode was widened or merged: its own P)
+        return h.P
+    covs = np.asarray(h.model_covariances)[:, :STATE_DIM, :STATE_DIM]
+    return covs[int(np.argmin([np.trace(c[:3, :3]) for c in covs]))]
+
+
 def _fit_state(h: GaussianHypothesis) -> np.ndarray:
     """The state a batch fit of the mode starts from: its 7 turn states where the batch was
     fitted by a coordinated turn, else its 6."""
@@ -587,8 +605,9 @@ class FoaTracker:
                 continue
             for i, k in enumerate(kept):
                 d = h.x - k.x
+                pair = _separating_covariance(h) + _separating_covariance(k)
                 try:
-                    close = float(d @ np.linalg.solve(h.P + k.P, d)) < self._merge_limit
+                    close = float(d @ np.linalg.solve(pair, d)) < self._merge_limit
                 except np.linalg.LinAlgError:
                     close = False
                 if close:
@@ -602,9 +621,10 @@ class FoaTracker:
     def _manage_modes(self, hyps, resolved_for, dominant_changed):
         """Prune, merge, resolve: returns (modes best first, resolved_for, reason).
 
-        Two modes whose means are within the 99 % region of their summed covariances are one
-        mode split in two (a broad posterior, not a mirror): they are merged by moment
-        matching (Salmond's mixture reduction) with their likelihoods added."""
+        Two modes whose means are within the 99 % region of their summed covariances (each
+        mode's most precise motion model's: _separating_covariance) are one mode split in two
+        (a broad posterior, not a mirror): they are merged by moment matching (Salmond's
+        mixture reduction) with their likelihoods added."""
         cfg = self.config
         kept = self._reduce(hyps)
         kept = kept[:cfg.max_hypotheses]
