@@ -62,8 +62,8 @@ GEOMETRIES = {
     # merged at the hand-over by their IMM moment matches (the manoeuvre model's spread) and
     # the track held the wrong one, 30 x the PCRLB (tracker._separating_covariance).
     "survey_turns": ("survey", 103, {}),
-    # Seed 104: right until a turn, lost in it (SURVEY_TURN_LOST). A strict xfail while open.
-    "survey_turn_lost": ("survey", 104, {}),
+    # Seed 101: lost in the turns (SURVEY_TURN_LOST). A strict xfail while open.
+    "survey_turn_lost": ("survey", 101, {}),
 }
 
 
@@ -174,11 +174,13 @@ IMM_GHOST_TURN = pytest.mark.xfail(strict=True, reason="issue 10 open: on diving
                                    "100-105, to 11-25 x)")
 
 
-SURVEY_TURN_LOST = pytest.mark.xfail(strict=True, reason="issue 13 open: on survey #104 the track is right (2-4 m) "
-                                     "until the AUV's second turn; through it the steady constant-velocity model keeps "
-                                     "85-90 % of the probability while the left-turn model's mean is the better one "
-                                     "(1-14 m off against 6-25 m), the IMM's mixing pulls that model onto the steady "
-                                     "one, and the track leaves the turn 30 m off with a 5 m std")
+SURVEY_TURN_LOST = pytest.mark.xfail(strict=True, reason="issue 13 open: on survey #101 the track is 8-23 m off "
+                                     "with a 5-9 m std through the first leg and turn, and leaves the second turn "
+                                     "50-120 m off with a 6-10 m std: through a turn the FOAs hardly tell the models "
+                                     "apart (on #104, likelihood ratio turn/steady 0.55-1.75 per FOA while the turn "
+                                     "model's mean was 1-14 m off against the steady model's 6-25 m), so the steady "
+                                     "model keeps most of the probability and the IMM's mixing pulls the turn model "
+                                     "onto it")
 KNOWN_LIMITS = {"diving_auv_overhead": IMM_GHOST_TURN, "survey_turn_lost": SURVEY_TURN_LOST}
 
 

@@ -97,15 +97,19 @@ def _merge(a: GaussianHypothesis, b: GaussianHypothesis) -> GaussianHypothesis:
 
 
 def _separating_covariance(h: GaussianHypothesis) -> np.ndarray:
-    """The covariance that says whether two modes are one optimum (FoaTracker._reduce): an IMM
-    mode's most precise motion model's, else the mode's own. The moment match of an IMM mode
-    also holds its manoeuvre model's spread, the process noise of an AUV that may have
-    manoeuvred (FoaTracker._seed_models adds a whole batch's worth): where the AUV may have
-    gone, not how well the FOAs tell two optima apart. Tested with the moment match, two
-    optima of the batch 63 m apart (horizontal std: steady model 11-13 m, moment match 35 m,
-    manoeuvre model 80 m) were merged at the hand-over into one mode between them, which the
-    filter then pulled onto the wrong optimum (foreign survey #103: 30 x the posterior CRLB,
-    the truth covered in 1 % of the second half; 1.7 x and 100 % now)."""
+    """The covariance of a mode's most precise motion model (an IMM mode's; else the mode's
+    own): FoaTracker._reduce merges two modes only if their positions are one under it too.
+    The moment match of an IMM mode also holds its manoeuvre model's spread, the process noise
+    of an AUV that may have manoeuvred (FoaTracker._seed_models adds a whole batch's worth):
+    where the AUV may have gone, not how well the FOAs tell two optima apart. Judged by the
+    moment matches alone, two optima of the batch 63 m apart (horizontal std: steady model
+    11-13 m, moment match 35 m, manoeuvre model 80 m) were merged at the hand-over into one
+    mode between them, which the filter then pulled onto the wrong optimum (foreign survey
+    #103: 30 x the posterior CRLB, the truth covered in 1 % of the second half; 1.7 x and
+    100 % now). Measured and not kept: all six states under this covariance (the steady
+    model's velocity is tight: two modes 2-4 m apart scored 42-53 and stayed two, survey
+    #319 2.2 -> 27.6 x) and the positions under it alone (modes apart in velocity merged,
+    weave_ahead #36 at 9 kHz 1.0 -> 2.8 x)."""
     current = len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P
     if h.model_covariances is None or not len(h.model_covariances) or not current:
         # (no models, or models from before the mode was widened or merged: its own P)
@@ -145,6 +149,7 @@ class FoaTracker:
         self.initiator = FoaInitiator(config, self.updater.model)
         self._consistency_limit = float(chi2.ppf(config.consistency_probability, config.consistency_window))
         self._merge_limit = float(chi2.ppf(0.99, STATE_DIM))
+        self._merge_limit_position = float(chi2.ppf(0.99, 3))
         self.counters: Counter = Counter()
         self.last_refusal = ""                  # why the newest refused input was refused
         self.track_id = 0
@@ -490,6 +495,13 @@ class FoaTracker:
             self.counters["batch_check_not_gaussian"] += 1
             return ""
         self.counters["batch_check_corrected"] += 1
+        if cfg.motion_model == "imm":
+            # The batch's modes start their motion models as at the batch phase's end
+            # (_seed_models): with the fit's covariance alone (the fit's own velocity wander,
+            # 1e-6 m^2/s^4 in the run config) a correction in case 2's arcs published a 0.03 m/s
+            # velocity std 0.5 m/s off, NEES6 481 (closed loop, LinearFollow seed 100, 1383 s).
+            noises = self._model_batch_noises([o.time for o in pool])
+            found = [self._seed_models(h, noises) for h in found]
         self.state = replace(state, hypotheses=tuple(found), resolved_for=-1, inconsistent_for=0)
         return f"corrected by the batch check (track chi2 {track_chi:.0f} vs {best_chi:.0f} over {len(pool)} FOAs)"
 
@@ -605,9 +617,10 @@ class FoaTracker:
                 continue
             for i, k in enumerate(kept):
                 d = h.x - k.x
-                pair = _separating_covariance(h) + _separating_covariance(k)
+                precise = (_separating_covariance(h) + _separating_covariance(k))[:3, :3]
                 try:
-                    close = float(d @ np.linalg.solve(pair, d)) < self._merge_limit
+                    close = (float(d @ np.linalg.solve(h.P + k.P, d)) < self._merge_limit
+                             and float(d[:3] @ np.linalg.solve(precise, d[:3])) < self._merge_limit_position)
                 except np.linalg.LinAlgError:
                     close = False
                 if close:
@@ -621,9 +634,10 @@ class FoaTracker:
     def _manage_modes(self, hyps, resolved_for, dominant_changed):
         """Prune, merge, resolve: returns (modes best first, resolved_for, reason).
 
-        Two modes whose means are within the 99 % region of their summed covariances (each
-        mode's most precise motion model's: _separating_covariance) are one mode split in two
-        (a broad posterior, not a mirror): they are merged by moment matching (Salmond's
+        Two modes whose means are within the 99 % region of their summed covariances, and
+        whose positions are within that of their most precise motion models' position
+        covariances (_separating_covariance), are one mode split in two (a broad posterior,
+        not a mirror): they are merged by moment matching (Salmond's
         mixture reduction) with their likelihoods added."""
         cfg = self.config
         kept = self._reduce(hyps)
