@@ -18,7 +18,9 @@ Prints, in one run:
    (target: the iterated EKF <= 0.15 ms);
 3. the average NEES of each method over --runs seeds of the simulator-core scenario (6-dof,
    with the 95 % chi-square interval).
-Run with the workspace sourced: `python benchmarks/bench_estimator.py [--runs 50] [--seeds 3]`.
+Run with the workspace sourced: `python benchmarks/bench_estimator.py [--runs 50] [--seeds 3]`;
+`--geometries survey,weave --first-seed 300 --seeds 21` scores only those geometries, on seeds
+300-320.
 """
 
 import argparse
@@ -83,7 +85,7 @@ def first_observable_ping(data, window):
     return None
 
 
-def foreign_accuracy(seeds, context):
+def foreign_accuracy(seeds, context, names=None):
     from foa_bringup.direct_replay import replay_direct
     from test_estimator_foreign import COVER_3DOF, _nees, _scored
 
@@ -92,6 +94,8 @@ def foreign_accuracy(seeds, context):
           f"{'mean NIS':>8s}")
     ratios = []
     for name, (geometry, extra) in FOREIGN.items():
+        if names and name not in names:
+            continue
         for seed in seeds:
             data = fb.generate(fb.ForeignScenario(geometry=geometry, seed=seed, **extra))
             with tempfile.TemporaryDirectory() as tmp:
@@ -219,8 +223,15 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=50, help="seeds for the NEES")
     parser.add_argument("--seeds", type=int, default=2, help="seeds per foreign geometry")
+    parser.add_argument("--first-seed", type=int, default=100, help="first seed of each foreign geometry")
+    parser.add_argument("--geometries", default="", metavar="NAME,...",
+                        help=f"only these foreign geometries (of {', '.join(FOREIGN)}), and no fault or timing part")
     parser.add_argument("--skip-foreign", action="store_true")
     args = parser.parse_args()
+    names = [n for n in args.geometries.split(",") if n]
+    unknown = sorted(set(names) - set(FOREIGN))
+    if unknown:
+        parser.error(f"unknown --geometries {unknown}; known: {', '.join(FOREIGN)}")
     if not args.skip_foreign:
         import rclpy
         from rclpy.context import Context
@@ -233,10 +244,13 @@ def main():
             context = Context()
             rclpy.init(context=context, domain_id=lease.domain_id)
             try:
-                foreign_accuracy(range(100, 100 + args.seeds), context)
-                fault_recovery(context)
+                foreign_accuracy(range(args.first_seed, args.first_seed + args.seeds), context, names)
+                if not names:
+                    fault_recovery(context)
             finally:
                 rclpy.try_shutdown(context=context)
+        if names:
+            return
     baseline = None
     for method in METHODS:
         t, foas, _ = update_times(method)
