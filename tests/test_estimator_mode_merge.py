@@ -70,6 +70,17 @@ def test_one_optimum_with_velocities_apart_is_merged():
     assert len(tracker._reduce([a, b])) == 1
 
 
+def test_a_merge_does_not_open_the_door_to_a_third_optimum():
+    """Two modes 5 m apart merge; the third, 60 m away, stays apart (review: the merged mode,
+    which has no motion models yet, was judged by its broad moment match and took it in)."""
+    tracker = _tracker()
+    a = _seeded_mode(tracker, [0, 0, -80, 1.5, 0, 0], -2.6)
+    b = _seeded_mode(tracker, [4, 3, -80, 1.5, 0, 0], -3.0)
+    c = _seeded_mode(tracker, [48, 36, -80, 1.5, 0, 0], -3.2)
+    kept = tracker._reduce([a, b, c])
+    assert len(kept) == 2 and tracker.counters["mode_merged"] == 1, dict(tracker.counters)
+
+
 def test_modes_apart_in_velocity_stay_two_modes():
     """Two modes at one position moving apart (a fore/aft or left/right ambiguity of the
     velocity): the moment matches keep them two (weave_ahead #36 at 9 kHz merged such a pair

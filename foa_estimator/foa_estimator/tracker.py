@@ -610,25 +610,33 @@ class FoaTracker:
         """Modes best first, those far behind pruned, those that are one mode merged."""
         hyps = sorted(hyps, key=lambda h: -h.log_weight)
         best = hyps[0].log_weight
-        kept = []
+        kept, precise = [], []     # precise[i]: kept[i]'s separating covariance
         for h in hyps:
             if best - h.log_weight > self.config.prune_log_ratio:
                 self.counters["mode_pruned"] += 1
                 continue
+            h_precise = _separating_covariance(h)
             for i, k in enumerate(kept):
                 d = h.x - k.x
-                precise = (_separating_covariance(h) + _separating_covariance(k))[:3, :3]
                 try:
                     close = (float(d @ np.linalg.solve(h.P + k.P, d)) < self._merge_limit
-                             and float(d[:3] @ np.linalg.solve(precise, d[:3])) < self._merge_limit_position)
+                             and float(d[:3] @ np.linalg.solve((h_precise + precise[i])[:3, :3], d[:3]))
+                             < self._merge_limit_position)
                 except np.linalg.LinAlgError:
                     close = False
                 if close:
+                    # A merged mode has no motion models of its own yet: its separating
+                    # covariance is the merge of its parts' (else a third optimum would be
+                    # judged by the broad moment match, review: two optima 60 m apart merged
+                    # once a third mode 5 m from one of them had been merged into it).
+                    precise[i] = _merge(GaussianHypothesis(k.x, precise[i], k.log_weight),
+                                        GaussianHypothesis(h.x, h_precise, h.log_weight)).P
                     kept[i] = _merge(k, h)
                     self.counters["mode_merged"] += 1
                     break
             else:
                 kept.append(h)
+                precise.append(h_precise)
         return sorted(kept, key=lambda h: -h.log_weight)
 
     def _manage_modes(self, hyps, resolved_for, dominant_changed):
