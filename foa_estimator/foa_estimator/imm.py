@@ -303,13 +303,19 @@ def cycle(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior
     return new_means, new_covs, new_mu, log_lambda, x, P, nis_out, code_out, used, gated
 
 
+def models_current(h: GaussianHypothesis) -> bool:
+    """Whether the mode's (x, P) are still the objects its models were combined into (not
+    widened, merged or refitted since)."""
+    return len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P
+
+
 def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     """(means, covariances, probabilities) of the mode's models; a mode that has none, or whose
     x or P changed since its models were combined (widened, merged, a new fit), re-seeds every
     model from its own (x, P), keeping the probabilities it had."""
     m = mot.size
     known = h.model_means is not None and len(h.model_probabilities) == m and h.model_means.shape == (m, 7)
-    if known and len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P:
+    if known and models_current(h):
         return h.model_means, h.model_covariances, np.asarray(h.model_probabilities, dtype=float)
     mu = np.asarray(h.model_probabilities, dtype=float) if len(h.model_probabilities) == m else mot.initial
     means, covs = np.zeros((m, 7)), np.zeros((m, 7, 7))

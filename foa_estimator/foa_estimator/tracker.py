@@ -110,8 +110,7 @@ def _separating_covariance(h: GaussianHypothesis) -> np.ndarray:
     model's velocity is tight: two modes 2-4 m apart scored 42-53 and stayed two, survey
     #319 2.2 -> 27.6 x) and the positions under it alone (modes apart in velocity merged,
     weave_ahead #36 at 9 kHz 1.0 -> 2.8 x)."""
-    current = len(h.model_anchor) == 2 and h.model_anchor[0] is h.x and h.model_anchor[1] is h.P
-    if h.model_covariances is None or not len(h.model_covariances) or not current:
+    if h.model_covariances is None or not len(h.model_covariances) or not imm.models_current(h):
         # (no models, or models from before the mode was widened or merged: its own P)
         return h.P
     covs = np.asarray(h.model_covariances)[:, :STATE_DIM, :STATE_DIM]
@@ -495,13 +494,11 @@ class FoaTracker:
             self.counters["batch_check_not_gaussian"] += 1
             return ""
         self.counters["batch_check_corrected"] += 1
-        if cfg.motion_model == "imm":
-            # The batch's modes start their motion models as at the batch phase's end
-            # (_seed_models): with the fit's covariance alone (the fit's own velocity wander,
-            # 1e-6 m^2/s^4 in the run config) a correction in case 2's arcs published a 0.03 m/s
-            # velocity std 0.5 m/s off, NEES6 481 (closed loop, LinearFollow seed 100, 1383 s).
-            noises = self._model_batch_noises([o.time for o in pool])
-            found = [self._seed_models(h, noises) for h in found]
+        # The batch's modes start their motion models as at the batch phase's end: with the
+        # fit's covariance alone (the fit's own velocity wander, 1e-6 m^2/s^4 in the run config)
+        # a correction in case 2's arcs published a 0.03 m/s velocity std 0.5 m/s off, NEES6 481
+        # (closed loop, LinearFollow seed 100, 1383 s).
+        found = self._seed_batch_modes(found, [o.time for o in pool])
         self.state = replace(state, hypotheses=tuple(found), resolved_for=-1, inconsistent_for=0)
         return f"corrected by the batch check (track chi2 {track_chi:.0f} vs {best_chi:.0f} over {len(pool)} FOAs)"
 
@@ -645,8 +642,8 @@ class FoaTracker:
         Two modes whose means are within the 99 % region of their summed covariances, and
         whose positions are within that of their most precise motion models' position
         covariances (_separating_covariance), are one mode split in two (a broad posterior,
-        not a mirror): they are merged by moment matching (Salmond's
-        mixture reduction) with their likelihoods added."""
+        not a mirror): they are merged by moment matching (Salmond's mixture reduction) with
+        their likelihoods added."""
         cfg = self.config
         kept = self._reduce(hyps)
         kept = kept[:cfg.max_hypotheses]
@@ -775,10 +772,9 @@ class FoaTracker:
             if resolved:
                 hyps = hyps[:1] if resolved_for >= cfg.runner_up_probation else hyps
             self._batch = []
-        if accepted and cfg.motion_model == "imm" and len(batch_times) >= 2:
+        if accepted:
             # (a failed fit's modes are the predicted ones, whose covariance already holds it)
-            noises = self._model_batch_noises(batch_times)
-            hyps = [self._seed_models(h, noises) for h in hyps]
+            hyps = self._seed_batch_modes(hyps, batch_times)
         depth_cursor = max([state.depth_cursor] + [d.time for d in self.depths if d.time <= obs.time])
         self.state = TrackState(obs.time, tuple(hyps), depth_cursor, 0, (),
                                 obs.time if accepted else state.last_accepted, resolved_for, 0, not done, False)
@@ -786,6 +782,15 @@ class FoaTracker:
         if not reason and len(hyps) > 1 and not resolved:
             reason = f"ambiguous: {len(hyps)} hypotheses"
         return self._estimate(obs.time, float("nan"), accepted, 0, reason or curved, initialising=bool(curved))
+
+    def _seed_batch_modes(self, hyps, times) -> list:
+        """The modes of a batch fit over FOAs at `times` with their IMM models seeded
+        (_seed_models; the batch's process noises computed once for all of them); unchanged
+        with a single motion model or a batch of fewer than two FOAs."""
+        if self.config.motion_model != "imm" or len(times) < 2:
+            return list(hyps)
+        noises = self._model_batch_noises(times)
+        return [self._seed_models(h, noises) for h in hyps]
 
     def _model_batch_noises(self, times) -> list:
         """[(model index, the process noise the batch's span adds at that model's acceleration
