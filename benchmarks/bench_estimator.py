@@ -265,9 +265,10 @@ def main():
         imm_t += update_times("iterated_ekf", motion_model="imm", repeats=1)[0]
         cv_t += update_times("iterated_ekf", repeats=1)[0]
     med_imm, med_cv = statistics.median(imm_t), statistics.median(cv_t)
-    print(f"iterated_ekf + imm (the node's default, 3 models): add_foa median {med_imm * 1e3:.3f} ms, "
-          f"{med_imm / baseline:.1f} x FilterPy's update, {med_imm / med_cv:.2f} x the single CV model "
-          f"(target <= 2)")
+    models = len(EstimatorConfig().imm_model_names)
+    print(f"iterated_ekf + imm (the node's default, {models} models): add_foa median {med_imm * 1e3:.3f} ms "
+          f"(ratio to the 0.15 ms target {med_imm / 0.15e-3:.2f}), {med_imm / baseline:.1f} x FilterPy's update, "
+          f"{med_imm / med_cv:.2f} x the single CV model (target <= 2)")
     low, high = chi2.ppf([0.025, 0.975], 6 * args.runs) / args.runs
     for method in METHODS:
         mean, initialised, first = nees(method, args.runs)

@@ -68,6 +68,24 @@ def test_run_folder_and_summary(runs):
     assert counts["/usv/cmd_vel"] == STEPS + 1
 
 
+def test_metrics_come_from_the_bag_and_count_the_whole_estimator(runs):
+    """metrics.yaml's figures are those of the recorded bag (the post-run analysis reads the
+    bag back instead of holding every message of the run in memory), and its node counters
+    hold the estimator's whole count, tracker and GPS association included (as /diagnostics
+    does): FOAs dropped for want of GPS must show there, not only on /diagnostics."""
+    from foa_analysis import metrics, tables
+
+    base, _, _ = runs
+    run = base / "inproc"
+    result = yaml.safe_load((run / "metrics.yaml").read_text())
+    cfg = yaml.safe_load((run / "config.yaml").read_text())["config"]
+    from_bag = metrics.run_metrics(tables.from_bag(run / "bag"), cfg["run"]["divergence_error"]).as_dict()
+    assert result["metrics"]["estimates"] == from_bag["estimates"] > 0
+    assert result["metrics"]["rmse_position"] == pytest.approx(from_bag["rmse_position"], rel=1e-12)
+    estimator = result["node_counters"]["estimator"]
+    assert estimator.get("initialised", 0) >= 1 and estimator.get("init_batch_done", 0) >= 1, estimator
+
+
 def test_bag_reopens_with_rosbags_and_mcap_ros2_and_holds_config_and_seed(runs):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory

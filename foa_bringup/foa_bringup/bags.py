@@ -97,6 +97,20 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
         raise BagReadError(f"bag {path} could not be read past message {count}: {exc}") from exc
 
 
+class RecordedMessages:
+    """(topic, log_time_ns, message object) of every message of a closed bag, deserialised one
+    at a time and read again at every iteration: what `foa run` hands its post-run hooks instead
+    of keeping every message of the run in memory (a 4-hour run held ~0.8 GB of them)."""
+
+    def __init__(self, path, topics=None):
+        self.path, self.topics = pathlib.Path(path), topics
+
+    def __iter__(self):
+        store = typestore()
+        for m in read_messages(self.path, self.topics):
+            yield m.topic, m.log_time_ns, store.deserialize_cdr(m.raw, m.msgtype)
+
+
 def bag_topics(path) -> dict:
     """{topic: message type} of a bag (by a scan for a damaged MCAP bag)."""
     path = pathlib.Path(path)

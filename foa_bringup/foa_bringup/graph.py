@@ -164,9 +164,12 @@ def _finish(outcome: RunOutcome, recorder, nodes, context) -> None:
         outcome.lost = dict(recorder.lost)
         outcome.received = dict(recorder.received)
     for node in nodes:
-        counters = getattr(node, "counters", None)
+        # A node's whole count where it keeps more than its own dict (the estimator's GPS
+        # association and tracker: FOAs dropped without GPS nearby, modes merged, ...), as its
+        # /diagnostics publishes it.
+        counters = node.all_counters() if hasattr(node, "all_counters") else getattr(node, "counters", None)
         if isinstance(counters, dict):
-            outcome.counters[node.get_name()] = dict(counters)
+            outcome.counters[node.get_name()] = {k: int(v) for k, v in sorted(counters.items())}
         node.destroy_node()
     rclpy.try_shutdown(context=context)
     context.destroy()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import pathlib
 import sys
 from dataclasses import dataclass, field
+from typing import Iterable
 
 COMMANDS = "foa.commands"
 POST_RUN = "foa.post_run"
@@ -27,7 +28,7 @@ class FinishedRun:
     """A finished `foa run`, as a post-run hook sees it (its bag is closed)."""
     cfg: dict                 # the resolved run config
     out_dir: pathlib.Path     # the run folder
-    messages: list            # (topic, log_time_ns, message) of every recorded message, in order
+    messages: Iterable        # (topic, log_time_ns, message) of every recorded message, in order (re-iterable: read from the bag)
     figures: bool             # False with --no-figures
 
 

@@ -43,7 +43,7 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
             chunk_size: int = 256 * 1024, live=None) -> RunSummary:
     """live: a foa_bringup.live_view.LiveView shown every recorded message (it only observes:
     the bag is the same with or without it)."""
-    from foa_bringup.bags import BagWriter
+    from foa_bringup.bags import BagWriter, RecordedMessages
     from foa_bringup.graph import run_graph
     from foa_bringup.replay import status_counts
 
@@ -60,11 +60,14 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
     writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
                        custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:
+        # (keep=False: the recorded messages are read back from the bag below, not held in
+        # memory for the whole run)
         outcome = run_graph(cfg, writer=live.tee(writer) if live is not None else writer, processes=processes,
-                            progress=progress, domain_id=domain_id)
+                            progress=progress, domain_id=domain_id, keep=False)
     finally:
         writer.close()
-    finished = plugins.FinishedRun(cfg, out_dir, outcome.messages, figures)
+    recorded = RecordedMessages(out_dir / "bag")
+    finished = plugins.FinishedRun(cfg, out_dir, recorded, figures)
     analysis = [hook(finished) for hook in plugins.post_run_hooks()]
     rtf = outcome.sim_time / outcome.wall_time if outcome.wall_time > 0 else float("inf")
     entries = {}
@@ -76,7 +79,7 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
         "wall_time": outcome.wall_time, "real_time_factor": rtf, "interrupted": outcome.interrupted,
         "recording": {"recorded": dict(writer.counts), "lost": outcome.lost},
         "node_counters": outcome.counters}, sort_keys=False))
-    estimates = [obj for topic, _, obj in outcome.messages if topic == "/auv/estimate"]
+    estimates = [obj for _, _, obj in RecordedMessages(out_dir / "bag", ["/auv/estimate"])]
     first = estimates[0].header.stamp if estimates else None
     return RunSummary(out_dir, len(estimates), first.sec + first.nanosec * 1e-9 if first else math.nan,
                       max(outcome.steps_done - 1, 0), outcome.wall_time, rtf, outcome.interrupted,

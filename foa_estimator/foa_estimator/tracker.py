@@ -607,6 +607,8 @@ class FoaTracker:
         """Modes best first, those far behind pruned, those that are one mode merged."""
         hyps = sorted(hyps, key=lambda h: -h.log_weight)
         best = hyps[0].log_weight
+        if len(hyps) == 1:
+            return hyps
         kept, precise = [], []     # precise[i]: kept[i]'s separating covariance
         for h in hyps:
             if best - h.log_weight > self.config.prune_log_ratio:
