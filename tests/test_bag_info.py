@@ -97,3 +97,19 @@ def test_info_on_a_killed_recorder_bag(runs):
     out = _foa("info", str(run / "bag"))
     assert out.returncode == 0, out.stderr
     assert "Seed:              9" in out.stdout and "/usv/acoustic/foa" in out.stdout
+
+
+def test_reading_chosen_topics_reads_those_only(run):
+    """read_messages / RecordedMessages with a topic list: only those topics; none of them in
+    the bag gives nothing (rosbags takes an empty connection list for all of them: a run with
+    no estimate once read its /clock messages as estimates)."""
+    from foa_bringup.bags import RecordedMessages, read_messages
+
+    out, _ = run
+    assert list(read_messages(out / "bag", ["/no/such/topic"])) == []
+    assert list(RecordedMessages(out / "bag", ["/no/such/topic"])) == []
+    estimates = [m.topic for m in read_messages(out / "bag", ["/auv/estimate"])]
+    assert estimates and set(estimates) == {"/auv/estimate"}
+    recorded = list(RecordedMessages(out / "bag"))
+    assert len(recorded) == len(bag_messages(out / "bag")) and all(hasattr(obj, "__dataclass_fields__")
+                                                                    for _, _, obj in recorded[:5])

@@ -209,6 +209,32 @@ def test_ctrl_c_stops_cleanly_with_a_readable_bag(interrupted, sig):
     assert result["interrupted"] is True and result["recording"]["lost"] == {}
 
 
+def test_ctrl_c_after_recording_keeps_the_run_folder(tmp_path):
+    """A Ctrl-C that lands after the bag is closed, while the metrics and figures are made,
+    stops the command but keeps the run folder and its complete bag (it used to remove the
+    folder it had created, bag and all). The signal is sent as soon as the bag's metadata.yaml
+    (written when the bag closes) appears; if the analysis is over by then, the run ends
+    normally: either way the recording must be there."""
+    run = tmp_path / "r"
+    proc = subprocess.Popen(["foa", "run", "--steps", "200", "--out", str(run), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 180
+        while not (run / "bag" / "metadata.yaml").exists():
+            assert proc.poll() is None, proc.communicate()[0]
+            assert time.monotonic() < deadline, "the run never closed its bag"
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGINT)
+        out = proc.communicate(timeout=60)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode in (0, 130), out
+    assert len(bag_messages(run / "bag")) > 200, out
+    assert (run / "config.yaml").exists(), out
+
+
 def test_replaying_the_run_bag_reproduces_its_estimates(runs, tmp_path):
     """`foa replay` of a run's bag (with the estimator parameters the bag carries) gives the
     very estimates the closed loop published."""

@@ -73,8 +73,9 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
         try:
             with AnyReader([path], default_typestore=typestore()) as reader:
                 connections = [c for c in reader.connections if topics is None or c.topic in topics]
+                # (rosbags reads an empty connection list as "all of them")
                 messages = [BagMessage(c.topic, c.msgtype, t, bytes(raw))
-                            for c, t, raw in reader.messages(connections=connections)]
+                            for c, t, raw in reader.messages(connections=connections)] if connections else []
         except Exception as exc:   # rosbags raises several types for damaged files
             why = f"{type(exc).__name__}: {exc}"
         else:
@@ -90,7 +91,7 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             connections = [c for c in reader.connections if topics is None or c.topic in topics]
-            for connection, timestamp, raw in reader.messages(connections=connections):
+            for connection, timestamp, raw in (reader.messages(connections=connections) if connections else ()):
                 count += 1
                 yield BagMessage(connection.topic, connection.msgtype, timestamp, bytes(raw))
     except Exception as exc:
@@ -98,9 +99,10 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
 
 
 class RecordedMessages:
-    """(topic, log_time_ns, message object) of every message of a closed bag, deserialised one
-    at a time and read again at every iteration: what `foa run` hands its post-run hooks instead
-    of keeping every message of the run in memory (a 4-hour run held ~0.8 GB of them)."""
+    """(topic, log_time_ns, message object) of every message of a closed bag (or of `topics`),
+    read again at every iteration and deserialised one at a time (the raw bytes of a pass are
+    read at once: a few MB an hour): what `foa run` hands its post-run hooks instead of keeping
+    every message of the run as an object (a 4-hour run held ~0.8 GB of them)."""
 
     def __init__(self, path, topics=None):
         self.path, self.topics = pathlib.Path(path), topics

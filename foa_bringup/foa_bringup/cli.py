@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import pathlib
 import sys
 
 
@@ -463,7 +464,12 @@ def _run_into(args, cfg, out, view) -> int:
         print(f"foa run: {exc}", file=sys.stderr)
         return 1
     except BaseException:
-        _remove_created(out, created)
+        # A recorded bag is kept whatever failed after it began (a Ctrl-C or an error while the
+        # metrics and figures are made); only a folder with nothing recorded goes.
+        if not (pathlib.Path(out) / "bag").exists():
+            _remove_created(out, created)
+        else:
+            print(f"foa run: stopped after recording; the bag is in {out}/bag", file=sys.stderr)
         raise
     finally:
         if lease is not None:
