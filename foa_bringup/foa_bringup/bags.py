@@ -101,8 +101,8 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
 class RecordedMessages:
     """(topic, log_time_ns, message object) of every message of a closed bag (or of `topics`),
     read again at every iteration and deserialised one at a time (the raw bytes of a pass are
-    read at once: a few MB an hour): what `foa run` hands its post-run hooks instead of keeping
-    every message of the run as an object (a 4-hour run held ~0.8 GB of them)."""
+    read at once: ~13 MB an hour of a default run): what `foa run` hands its post-run hooks
+    instead of keeping every message of the run as an object (a 4-hour run held ~0.8 GB)."""
 
     def __init__(self, path, topics=None):
         self.path, self.topics = pathlib.Path(path), topics

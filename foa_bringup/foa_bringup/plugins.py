@@ -28,7 +28,8 @@ class FinishedRun:
     """A finished `foa run`, as a post-run hook sees it (its bag is closed)."""
     cfg: dict                 # the resolved run config
     out_dir: pathlib.Path     # the run folder
-    messages: Iterable        # (topic, log_time_ns, message) of every recorded message, in order (re-iterable: read from the bag)
+    messages: Iterable        # (topic, log_time_ns, message) of every recorded message, in order
+    #                           (re-iterable: each pass reads the closed bag again)
     figures: bool             # False with --no-figures
 
 

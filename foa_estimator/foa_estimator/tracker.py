@@ -114,7 +114,7 @@ def _separating_covariance(h: GaussianHypothesis) -> np.ndarray:
         # (no models, or models from before the mode was widened or merged: its own P)
         return h.P
     covs = np.asarray(h.model_covariances)[:, :STATE_DIM, :STATE_DIM]
-    return covs[int(np.argmin([np.trace(c[:3, :3]) for c in covs]))]
+    return covs[int(np.argmin(np.trace(covs[:, :3, :3], axis1=1, axis2=2)))]
 
 
 def _fit_state(h: GaussianHypothesis) -> np.ndarray:
