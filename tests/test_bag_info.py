@@ -91,6 +91,27 @@ def test_info_lists_topics_types_counts_duration_config_and_seed(run, target):
     assert "Type: foa_interfaces/msg/FoaMeasurement" in text
 
 
+def test_a_run_folder_stands_for_its_bag_and_a_folder_without_one_says_so(run, tmp_path):
+    """`foa info RUN` and `foa metrics RUN` read RUN/bag (they used to say the bag "could not
+    be read past message 0", which reads like damage); a folder holding no bag gets an error
+    that says what it is, exit 2; `foa metrics` prints YAML, the values of metrics.yaml."""
+    out, _ = run
+    assert _foa("info", str(out)).stdout == _foa("info", str(out / "bag")).stdout
+    printed = _foa("metrics", str(out))
+    assert printed.returncode == 0, printed.stderr
+    shown = yaml.safe_load(printed.stdout)
+    recorded = yaml.safe_load((out / "metrics.yaml").read_text())["metrics"]
+    assert shown["seed"] == 3 and shown["diverged"] is recorded["diverged"]
+    for key in ("estimates", "rmse_position", "nees6_bounds", "divergence_reason"):
+        assert shown[key] == recorded[key], key
+    (tmp_path / "empty").mkdir()
+    for command in ("info", "metrics", "replay"):
+        proc = _foa(command, str(tmp_path / "empty"), *(["--out", str(tmp_path / "r")] if command == "replay" else []))
+        assert proc.returncode == 2, (command, proc.stdout, proc.stderr)
+        assert "is a folder without a rosbag2 bag in it" in proc.stderr, (command, proc.stderr)
+    assert not (tmp_path / "r").exists()
+
+
 def test_info_on_a_killed_recorder_bag(runs):
     run = runs["killed"]
     assert not (run / "bag" / "metadata.yaml").exists()     # killed: never finalised

@@ -142,17 +142,20 @@ def test_plot_redraws_run_figures(runs):
 
 def test_run_without_foa_analysis_runs_and_records(tmp_path):
     """foa_bringup alone (foa_analysis off the path): the run, its bag, config and recording
-    check, no metrics or figures, and none of the analysis subcommands."""
+    check, no metrics or figures, and none of the analysis subcommands; a --duration that is not
+    a whole number of steps is rounded to whole steps, with a note."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         p for p in os.environ["PYTHONPATH"].split(os.pathsep) if f"{os.sep}foa_analysis{os.sep}" not in p))
     # (from tmp_path: in the repository root its source folder would import as a namespace package)
     probe = subprocess.run([sys.executable, "-c", "import foa_analysis"], env=env, cwd=tmp_path, capture_output=True)
     assert probe.returncode != 0, "foa_analysis is still importable"
     run = tmp_path / "r"
-    out = subprocess.run([sys.executable, "-m", "foa_bringup.cli", "run", "--steps", "8", "--seed", "4", "--out",
+    # (--duration 25 s at T0 = 3 s: 8 whole steps, 24 s, and a note that says so)
+    out = subprocess.run([sys.executable, "-m", "foa_bringup.cli", "run", "--duration", "25", "--seed", "4", "--out",
                           str(run), "--no-progress"], env=env, cwd=tmp_path, capture_output=True, text=True,
                          timeout=240)
     assert out.returncode == 0, out.stdout + out.stderr
+    assert "duration 25 s is not a whole number of 3-s steps: running 8 steps, 24 s" in out.stderr, out.stderr
     assert re.search(r"^\s*steps\s+8$", out.stdout, re.M) and "estimates / first at" in out.stdout, out.stdout
     assert "verdict: " in out.stdout and "RMSE" not in out.stdout
     result = yaml.safe_load((run / "metrics.yaml").read_text())

@@ -15,7 +15,7 @@ from foa_bringup.cli import BadInput, add_domain_option, domain_lease
 def add_metrics(sub) -> None:
     """`foa metrics BAG`."""
     met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
-    met.add_argument("bag", help="rosbag2 bag folder or .mcap file")
+    met.add_argument("bag", help="rosbag2 bag folder, .mcap file, or a foa run folder (its bag/)")
     met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
     met.add_argument("--json", action="store_true", help="print JSON")
     met.set_defaults(func=cmd_metrics)
@@ -64,31 +64,35 @@ def add_report(sub) -> None:
 def cmd_metrics(args) -> int:
     import json
 
+    import yaml
+
     from foa_analysis import metrics, tables
-    from foa_bringup.bags import BagReadError, bag_custom_data
+    from foa_bringup.bags import BagReadError, bag_custom_data, locate_bag
 
     limit = args.final_error_limit
     if not (limit > 0 and limit < float("inf")):
         raise BadInput(f"--final-error-limit {limit}: must be a positive finite distance [m]")
     try:
-        run_tables = tables.from_bag(args.bag)
+        bag = locate_bag(args.bag)
+        run_tables = tables.from_bag(bag)
     except BagReadError as exc:
         print(f"foa metrics: {exc}", file=sys.stderr)
         return 2
     if not len(run_tables.auv_truth.t):
-        print(f"foa metrics: {args.bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
+        print(f"foa metrics: {bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
               file=sys.stderr)
         return 2
     result = metrics.run_metrics(run_tables, limit)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:
-        for key, value in result.as_dict().items():
-            if not key.startswith("sse_"):
-                print(f"{key}: {value}")
-        seed = bag_custom_data(args.bag).get("seed")
+        # The YAML of a run's metrics.yaml `metrics:` entry, without the per-run sums of squares
+        # that the sweep pools (and with the bag's seed).
+        shown = {key: value for key, value in result.as_dict().items() if not key.startswith("sse_")}
+        seed = bag_custom_data(bag).get("seed")
         if seed is not None:
-            print(f"seed (from the bag): {seed}")
+            shown["seed"] = int(seed) if str(seed).isdigit() else seed
+        print(yaml.safe_dump(shown, sort_keys=False, default_flow_style=None), end="")
     return 0
 
 

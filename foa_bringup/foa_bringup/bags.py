@@ -59,6 +59,25 @@ def _mcap_files(path: pathlib.Path):
     return sorted(path.glob("*.mcap")) if path.is_dir() else []
 
 
+def locate_bag(path) -> pathlib.Path:
+    """The bag that `path` names: a bag folder or a .mcap/.db3 file as it is, or a `foa run`
+    folder's bag/ (so `foa info RUN` means `foa info RUN/bag`). BagReadError, saying what the
+    path is, for a missing path or a folder that holds no bag."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise BagReadError(f"bag {path}: no such file or folder")
+
+    def holds_bag(folder):
+        return (folder / "metadata.yaml").exists() or any(folder.glob("*.mcap")) or any(folder.glob("*.db3"))
+
+    if path.is_file() or holds_bag(path):
+        return path
+    if (path / "bag").is_dir() and holds_bag(path / "bag"):
+        return path / "bag"
+    raise BagReadError(f"{path} is a folder without a rosbag2 bag in it (no metadata.yaml, .mcap or .db3 "
+                       "file, and no foa run bag/ folder)")
+
+
 def read_messages(path, topics=None) -> Iterator[BagMessage]:
     """Every message of the bag at `path` (in log-time order), as raw CDR.
 

@@ -289,14 +289,23 @@ def _verdict(estimates: int, first_time: float, status_counts: dict) -> str:
 RATE_MIN, RATE_MAX = 1e-3, 1e6
 
 
+def _located_bag(path):
+    """bags.locate_bag, its error a BadInput (exit 2)."""
+    from foa_bringup.bags import BagReadError, locate_bag
+
+    try:
+        return locate_bag(path)
+    except BagReadError as exc:
+        raise BadInput(str(exc)) from None
+
+
 def cmd_replay(args) -> int:
     import pathlib
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.rate is not None and not (RATE_MIN <= args.rate <= RATE_MAX):
         raise BadInput(f"--rate {args.rate}: must be a number in {RATE_MIN:g}..{RATE_MAX:g}")
-    if not pathlib.Path(args.bag).exists():
-        raise BadInput(f"bag {args.bag}: no such file or folder")
+    args.bag = str(_located_bag(args.bag))
     if args.rate is not None:
         return _play_at_rate(args)
     parameters, from_bag = _replay_parameters(args)
@@ -430,6 +439,12 @@ def cmd_run(args) -> int:
     if args.chunk_size < 1024:
         raise BadInput(f"--chunk-size {args.chunk_size}: must be >= 1024 bytes")
     cfg = _run_config(args)
+    duration, period = cfg["run"]["duration"], cfg["run"]["step_period"]
+    steps = runconfig.steps(cfg)
+    if abs(steps * period - duration) > 1e-9 * max(1.0, duration):
+        # The lockstep moves in whole steps of T0: say so rather than run a different length.
+        print(f"foa run: duration {duration:g} s is not a whole number of {period:g}-s steps: running "
+              f"{steps} steps, {steps * period:g} s", file=sys.stderr)
     out = pathlib.Path(args.out or pathlib.Path("runs") / (
         f"{cfg['run']['case']}_{cfg['run']['mode']}_seed{cfg['run']['seed']}_"
         f"{datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}"))
@@ -492,9 +507,7 @@ def cmd_info(args) -> int:
 
     from foa_bringup.bags import BagReadError, NotMcapError, bag_custom_data, read_messages
 
-    path = pathlib.Path(args.bag)
-    if not path.exists():
-        raise BadInput(f"bag {path}: no such file or folder")
+    path = _located_bag(args.bag)
     counts, types, first, last, damage = {}, {}, None, None, ""
     try:
         for msg in read_messages(path):
@@ -539,9 +552,7 @@ def cmd_repair(args) -> int:
 
     from foa_bringup.bags import BagReadError, NotMcapError, repair_bag
 
-    source, out = pathlib.Path(args.bag), pathlib.Path(args.out)
-    if not source.exists():
-        raise BadInput(f"bag {source}: no such file or folder")
+    source, out = _located_bag(args.bag), pathlib.Path(args.out)
     if out.exists():
         raise BadInput(f"--out {out}: exists already: choose a new folder")
     parent_created = _make_out(out.parent)
@@ -594,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "lockstep, as fast as the estimator allows, and write its estimates to DIR/estimates "
                     "(MCAP rosbag2 bag) and DIR/estimates.csv. With --rate R, play the bag on /clock at R x "
                     "real time instead, for an estimator running in another process.")
-    rep.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file)")
+    rep.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file, or a foa run folder: its bag/)")
     rep.add_argument("--out", metavar="DIR", help="output folder (created; must not hold estimates/ yet)")
     rep.add_argument("--rate", type=float, metavar="R", help="play at R x real time instead of lockstep")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -608,7 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="what a bag holds: topics, types, counts, duration, run config, seed",
                           description="Like `ros2 bag info`, plus the run config and seed of a foa run bag. "
                                       "A damaged bag is read as far as it can be and says so.")
-    info.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file)")
+    info.add_argument("bag", help="rosbag2 bag folder (or .mcap / .db3 file, or a foa run folder: its bag/)")
     info.set_defaults(func=cmd_info)
 
     rpr = sub.add_parser("repair", help="rewrite a bag whose recorder was killed into a complete bag")
