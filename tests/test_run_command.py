@@ -38,11 +38,15 @@ def runs(tmp_path_factory):
 
 
 def test_in_process_and_processes_record_the_same_bag(runs):
+    """The same bag, and the same node counters in metrics.yaml: with --processes each node
+    process leaves its counts when it ends (foa_common.node_main; they used to be missing)."""
     base, _, _ = runs
     a = canonical_messages(bag_messages(base / "inproc" / "bag"))
     b = canonical_messages(bag_messages(base / "procs" / "bag"))
     assert len(a) > 10 * STEPS
     assert a == b
+    counted = [yaml.safe_load((base / run / "metrics.yaml").read_text())["node_counters"] for run in ("inproc", "procs")]
+    assert set(counted[0]) >= {"usv_sim", "estimator", "planner"} and counted[0] == counted[1], counted
 
 
 def test_run_folder_and_summary(runs):

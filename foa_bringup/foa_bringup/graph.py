@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 from foa_bringup import runconfig
 from foa_bringup.recorder import RecorderNode
+from foa_common.node_main import COUNTERS_DIR_ENV, node_counters
 
 EXECUTABLES = {"sim_clock": "sim_clock_node", "auv_sim": "auv_sim_node", "usv_sim": "usv_sim_node",
                "estimator": "estimator_node", "planner": "planner_node"}
@@ -167,12 +168,29 @@ def _finish(outcome: RunOutcome, recorder, nodes, context) -> None:
         # A node's whole count where it keeps more than its own dict (the estimator's GPS
         # association and tracker: FOAs dropped without GPS nearby, modes merged, ...), as its
         # /diagnostics publishes it.
-        counters = node.all_counters() if hasattr(node, "all_counters") else getattr(node, "counters", None)
-        if isinstance(counters, dict):
-            outcome.counters[node.get_name()] = {k: int(v) for k, v in sorted(counters.items())}
+        counters = node_counters(node)
+        if counters is not None:
+            outcome.counters[node.get_name()] = counters
         node.destroy_node()
     rclpy.try_shutdown(context=context)
     context.destroy()
+
+
+def _left_counters(folder, executables) -> dict:
+    """{node name: counters} that the node processes left in `folder` when they ended, in the
+    order they were started (a node killed before it could write leaves none)."""
+    import pathlib
+
+    import yaml
+
+    files = {path.stem: path for path in pathlib.Path(folder).glob("*.yaml")}
+    order = [name for name, executable in EXECUTABLES.items() if executable in executables]
+    found = {}
+    for name in sorted(files, key=lambda n: (order.index(n) if n in order else len(order), n)):
+        counters = yaml.safe_load(files[name].read_text())
+        if isinstance(counters, dict):
+            found[name] = {str(k): int(v) for k, v in counters.items()}
+    return found
 
 
 def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id=None, timeout_s=60.0,
@@ -200,7 +218,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
     domain_id = lease.domain_id if lease is not None else domain_id
     stop = _StopRequest()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO, domain_id=domain_id)
-    children, nodes, executor = [], [], None
+    children, nodes, executor, counters_dir = [], [], None, None
     outcome = RunOutcome([], 0, 0.0, 0.0, domain_id=domain_id)
     bar = _progress(steps + 1, progress)
     start = time.monotonic()
@@ -216,7 +234,11 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
         if stranger:
             raise StrangerError(f"{stranger} (DDS domain {domain_id}); nothing was run", started=False)
         if processes:
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+            import tempfile
+
+            # (each node process leaves its counters there when it ends: foa_common.node_main)
+            counters_dir = tempfile.TemporaryDirectory(prefix="foa_counters_")
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), **{COUNTERS_DIR_ENV: counters_dir.name})
             for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:
                 children.append(subprocess.Popen([EXECUTABLES[name], *ros_args(params[name])], env=env,
                                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -278,6 +300,9 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
         if executor is not None:
             executor.shutdown()
         _finish(outcome, nodes[0] if nodes else None, nodes, context)
+        if counters_dir is not None:
+            outcome.counters.update(_left_counters(counters_dir.name, [child.args[0] for child in children]))
+            counters_dir.cleanup()
         if lease is not None:
             lease.release()
     outcome.sim_time = max(outcome.steps_done - 1, 0) * cfg["run"]["step_period"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
@@ -31,6 +32,34 @@ def help_text(factory, executable: str) -> str:
     return "\n".join(lines)
 
 
+# A folder where each node run by run_node leaves its counters when it ends (NAME.yaml):
+# `foa run --processes` sets it for its node processes, to put their counts in metrics.yaml.
+COUNTERS_DIR_ENV = "FOA_NODE_COUNTERS_DIR"
+
+
+def node_counters(node):
+    """{name: int} of a node's whole count (all_counters() where it keeps more than its own
+    dict, as the estimator's GPS association and tracker), or None for a node without counters."""
+    counters = node.all_counters() if hasattr(node, "all_counters") else getattr(node, "counters", None)
+    return {k: int(v) for k, v in sorted(counters.items())} if isinstance(counters, dict) else None
+
+
+def _leave_counters(node) -> None:
+    folder = os.environ.get(COUNTERS_DIR_ENV)
+    counters = node_counters(node) if folder else None
+    if counters is None:
+        return
+    import yaml
+
+    path = os.path.join(folder, f"{node.get_name()}.yaml")
+    try:
+        with open(path + ".part", "w") as fh:
+            yaml.safe_dump(counters, fh)
+        os.replace(path + ".part", path)
+    except OSError as exc:   # (the counts are a by-product: never the reason a node fails)
+        print(f"{node.get_name()}: counters not written to {path}: {exc}", file=sys.stderr)
+
+
 def run_node(factory: Callable[[], object], args=None, done: Callable[[object], bool] | None = None) -> int:
     """Run the node built by `factory` until Ctrl-C, shutdown, or done(node) is true.
 
@@ -58,5 +87,6 @@ def run_node(factory: Callable[[], object], args=None, done: Callable[[object], 
     finally:
         executor.shutdown()
         if node is not None:
+            _leave_counters(node)
             node.destroy_node()
         rclpy.try_shutdown()
