@@ -60,6 +60,51 @@ def state_from_odometry(msg: Odometry):
     return time_to_ns(msg.header.stamp), np.array([p.x, p.y, p.z]), velocity, yaw
 
 
+# Where the USV's hydrophone is in z (estimator and planner parameter `usv_height`):
+#   sea_surface   z = -hydrophone_depth: the sea surface is z = 0, as the contract's AUV z = -depth
+#                 says; the fix's altitude is not used (it may be NaN: "no altitude");
+#   gps_altitude  the fix's altitude relative to the datum's (which must then be the sea surface's).
+# Why sea_surface is the default: NavSatFix altitude is height above the WGS 84 ellipsoid, which
+# differs from the sea surface by the geoid undulation (-106 to +85 m worldwide, about -33 m off
+# Monterey) and the tide, and a GNSS's vertical error is several metres: taken as the USV's z
+# against the AUV's z = -depth, a datum at altitude 0 puts the USV ~33 m below the sea off
+# Monterey, and the closed loop diverged in 8 of 8 runs (tests/test_usv_height.py). It also
+# keeps the enu frame valid far from the datum: the plane leaves the sea by d^2/2R (31 m at
+# 20 km), but both vehicles' z are taken from the sea surface; what remains is the local
+# vertical's tilt of d/R (1.6 m of horizontal offset per 100 m of depth at 100 km).
+USV_HEIGHTS = ("sea_surface", "gps_altitude")
+
+
+def usv_position_from_fix(msg, datum, usv_height: str = "sea_surface", hydrophone_depth: float = 0.0):
+    """(ENU position (3,), "") of the USV's hydrophone from a usable NavSatFix, else (None,
+    reason) as enu_from_fix; with usv_height "sea_surface" its z is -hydrophone_depth and the
+    fix's altitude is not needed (a NaN altitude is accepted)."""
+    if usv_height == "gps_altitude":
+        return enu_from_fix(msg, datum)
+    if usv_height != "sea_surface":
+        raise ValueError(f"usv_height {usv_height!r}: one of {', '.join(USV_HEIGHTS)}")
+    if msg.status.status < NavSatStatus.STATUS_FIX:
+        return None, "gps_no_fix"
+    if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude)) or math.isinf(msg.altitude):
+        return None, "gps_fix_nonfinite"
+    lat0, lon0, alt0 = datum
+    east, north, _ = pymap3d.geodetic2enu(msg.latitude, msg.longitude, alt0, lat0, lon0, alt0)
+    return np.array([east, north, -float(hydrophone_depth)]), ""
+
+
+def usv_position_covariance(cov, usv_height: str = "sea_surface", heave_std: float = 0.25):
+    """The (3, 3) covariance of usv_position_from_fix's position from the fix's covariance: in
+    sea_surface mode the vertical is the sea state's (heave_std^2), uncorrelated with the
+    horizontal."""
+    cov = np.array(cov, dtype=float).reshape(3, 3)
+    if usv_height == "sea_surface":
+        cov = cov.copy()
+        cov[2, :] = 0.0
+        cov[:, 2] = 0.0
+        cov[2, 2] = float(heave_std) ** 2
+    return cov
+
+
 def enu_from_fix(msg, datum):
     """(ENU position (3,), "") of a usable NavSatFix, else (None, reason): "gps_no_fix" for a
     status below STATUS_FIX, "gps_fix_nonfinite" for a NaN/Inf latitude, longitude or altitude.

@@ -48,10 +48,19 @@ estimator:
     prior_covariance: [0.0]  # diagonal of the prior's covariance ([0.0] = none) [m^2, m^2/s^2]
     # basis: the enu origin is the user's choice; without one, the first fix makes a frame near
     # the data (never a datum of our simulator's)
-    datum: [0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix (its altitude taken as the sea surface), logged [deg, deg, m]
-    # basis: the enu plane departs from the sea surface by d^2/2R, 31 m at 20 km: beyond, depth
-    # and z no longer agree
-    max_datum_distance: 20000.0  # GPS fixes farther than this from the datum are refused (the enu plane leaves the sea surface by d^2 / 2R: 31 m at 20 km; a wrong datum) [m] (>= 1, <= 10000000)
+    datum: [0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix, logged (with usv_height gps_altitude its altitude is taken as the sea surface's) [deg, deg, m]
+    # basis: NavSatFix altitude is above the WGS 84 ellipsoid: it misses the sea surface by the
+    # geoid undulation (-106..+85 m) and the tide, which the AUV's z = -depth does not see
+    # (foa_common.conversions)
+    usv_height: "sea_surface"  # the USV hydrophone's z: sea_surface (z = -hydrophone_depth; the fix's altitude unused, NaN allowed) or gps_altitude (the fix's altitude against the datum's, which must then be the sea surface's) (one of sea_surface, gps_altitude)
+    # basis: the simulators' and the contract's USV: the hydrophone at the surface; set your
+    # vehicle's
+    hydrophone_depth: 0.0  # usv_height sea_surface: the hydrophone's depth below the sea surface [m] (>= 0, <= 1000)
+    # basis: a moderate sea's heave; far below a GNSS's vertical error
+    usv_heave_std: 0.25  # usv_height sea_surface: std of the hydrophone's z about it (waves) [m] (> 0, <= 100)
+    # basis: usv_height sea_surface: the tilt of the local vertical, d/R, shifts a 100 m deep AUV
+    # by 1.6 m at 100 km
+    max_datum_distance: 100000.0  # GPS fixes farther than this (horizontally) from the datum are refused (a wrong datum; with usv_height sea_surface the local vertical tilts by d/R from the enu z: 0.9 deg at 100 km; with gps_altitude the enu plane leaves the sea by d^2/2R: 31 m at 20 km, so lower it) [m] (>= 1, <= 10000000)
     # basis: measured, not assumed: 3 GPS intervals lets one sample drop out at any rate
     gps_max_gap: 0.0  # GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval) [s] (>= 0, <= 60)
     # basis: measured: 1.5 GPS intervals, the wait for the next sample that never came

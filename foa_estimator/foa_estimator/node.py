@@ -26,7 +26,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 
-from foa_common.conversions import enu_from_fix
+from foa_common.conversions import USV_HEIGHTS, usv_position_covariance, usv_position_from_fix
 from foa_common.lockstep import LockstepParticipant, ns_to_time, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -55,8 +55,11 @@ PARAMS = (
     Param("max_hypotheses", 4, "modes (mirror solutions) carried at once", "", low=1, high=16, basis="the left/right and fore/aft mirrors of a symmetric geometry, and their combination"),
     Param("prior_mean", [0.0], "optional prior [x y z vx vy vz] in enu ([0.0] = none)", "m, m/s"),
     Param("prior_covariance", [0.0], "diagonal of the prior's covariance ([0.0] = none)", "m^2, m^2/s^2"),
-    Param("datum", [0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix (its altitude taken as the sea surface), logged", "deg, deg, m", basis="the enu origin is the user's choice; without one, the first fix makes a frame near the data (never a datum of our simulator's)"),
-    Param("max_datum_distance", 20000.0, "GPS fixes farther than this from the datum are refused (the enu plane leaves the sea surface by d^2 / 2R: 31 m at 20 km; a wrong datum)", "m", low=1.0, high=1e7, basis="the enu plane departs from the sea surface by d^2/2R, 31 m at 20 km: beyond, depth and z no longer agree"),
+    Param("datum", [0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]; [0.0]: the first usable GPS fix, logged (with usv_height gps_altitude its altitude is taken as the sea surface's)", "deg, deg, m", basis="the enu origin is the user's choice; without one, the first fix makes a frame near the data (never a datum of our simulator's)"),
+    Param("usv_height", "sea_surface", "the USV hydrophone's z: sea_surface (z = -hydrophone_depth; the fix's altitude unused, NaN allowed) or gps_altitude (the fix's altitude against the datum's, which must then be the sea surface's)", choices=USV_HEIGHTS, basis="NavSatFix altitude is above the WGS 84 ellipsoid: it misses the sea surface by the geoid undulation (-106..+85 m) and the tide, which the AUV's z = -depth does not see (foa_common.conversions)"),
+    Param("hydrophone_depth", 0.0, "usv_height sea_surface: the hydrophone's depth below the sea surface", "m", low=0.0, high=1000.0, basis="the simulators' and the contract's USV: the hydrophone at the surface; set your vehicle's"),
+    Param("usv_heave_std", 0.25, "usv_height sea_surface: std of the hydrophone's z about it (waves)", "m", low=0.0, high=100.0, low_exclusive=True, basis="a moderate sea's heave; far below a GNSS's vertical error"),
+    Param("max_datum_distance", 100000.0, "GPS fixes farther than this (horizontally) from the datum are refused (a wrong datum; with usv_height sea_surface the local vertical tilts by d/R from the enu z: 0.9 deg at 100 km; with gps_altitude the enu plane leaves the sea by d^2/2R: 31 m at 20 km, so lower it)", "m", low=1.0, high=1e7, basis="usv_height sea_surface: the tilt of the local vertical, d/R, shifts a 100 m deep AUV by 1.6 m at 100 km"),
     Param("gps_max_gap", 0.0, "GPS samples further apart than this do not bracket an FOA (0: 3 x the measured GPS interval)", "s", low=0.0, high=60.0, basis="measured, not assumed: 3 GPS intervals lets one sample drop out at any rate"),
     Param("gps_max_extrapolation", 0.0, "extrapolate the USV state at most this far past the last GPS sample (0: 1.5 x the measured GPS interval)", "s", low=0.0, high=60.0, basis="measured: 1.5 GPS intervals, the wait for the next sample that never came"),
     Param("gps_max_lead", 10.0, "an FOA stamped more than this after the newest GPS sample is a clock error: rejected", "s", low=0.0, high=3600.0, low_exclusive=True, basis="no driver delays a GPS sample by 10 s; an FOA that far ahead has a wrong clock"),
@@ -158,7 +161,9 @@ class EstimatorNode(Node):
     def _datum(self, msg: NavSatFix):
         """The enu origin: the parameter, or (unset) this first usable fix, logged once."""
         if self._datum_value is None:
-            self._datum_value = [float(msg.latitude), float(msg.longitude), float(msg.altitude)]
+            # (a fix without altitude, NaN, where usv_height sea_surface allows it: altitude 0)
+            altitude = float(msg.altitude) if math.isfinite(msg.altitude) else 0.0
+            self._datum_value = [float(msg.latitude), float(msg.longitude), altitude]
             self.get_logger().info(f"datum not set: the enu frame is centred at the first GPS fix "
                                    f"{self._datum_value} (set the datum parameter to choose it)")
         return self._datum_value
@@ -167,23 +172,29 @@ class EstimatorNode(Node):
         t = time_to_ns(msg.header.stamp) * 1e-9
         if msg.status.status < NavSatStatus.STATUS_FIX:
             return self._reject("gps_no_fix")
-        if not all(math.isfinite(v) for v in (msg.latitude, msg.longitude, msg.altitude)):
+        height = self.params["usv_height"]
+        # (with usv_height sea_surface the altitude is not used: a NaN one, "no altitude", is fine)
+        if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
+                and (math.isfinite(msg.altitude) or (height == "sea_surface" and math.isnan(msg.altitude)))):
             return self._reject("gps_fix_nonfinite")
         datum = self._datum(msg)
-        position, reason = enu_from_fix(msg, datum)
+        position, reason = usv_position_from_fix(msg, datum, height, self.params["hydrophone_depth"])
         if position is None:
             return self._reject(reason)
-        if np.linalg.norm(position) > self.params["max_datum_distance"]:
+        distance = float(np.hypot(position[0], position[1]))
+        if distance > self.params["max_datum_distance"]:
             self.get_logger().error(
-                f"GPS fix {np.linalg.norm(position) / 1000:.0f} km from the datum {datum}: refused; set the "
+                f"GPS fix {distance / 1000:.0f} km from the datum {datum}: refused; set the "
                 "estimator's datum parameter near the operating area", throttle_duration_sec=10.0)
             return self._reject("gps_fix_far_from_datum")
         cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
-        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(cov))
-                or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0)):
+        used = cov[:2, :2] if height == "sea_surface" else cov    # (the part of it that is used)
+        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(used))
+                or np.min(np.diag(used)) < 0 or not np.any(np.diag(used) > 0)):
             if msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
                 self.counters["gps_fix_bad_covariance_defaulted"] += 1
             cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
+        cov = usv_position_covariance(np.nan_to_num(cov), height, self.params["usv_heave_std"])
         self.association.add_fix(t, position, cov)
         self._after_gps()
 

@@ -25,7 +25,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix
 
-from foa_common.conversions import enu_from_fix
+from foa_common.conversions import USV_HEIGHTS, usv_position_covariance, usv_position_from_fix
 from foa_common.lockstep import LockstepParticipant, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -68,6 +68,9 @@ PARAMS = (
           basis="the estimator's sound_speed"),
     Param("sound_speed_std", 1.0, "sound speed uncertainty sigma_c in the FOA variance", "m/s", low=0.0, high=100.0,
           basis="the estimator's sound_speed_std"),
+    Param("usv_height", "sea_surface", "the USV hydrophone's z: sea_surface (z = -hydrophone_depth; the fix's altitude unused) or gps_altitude (the fix's altitude against the datum's); as the estimator's", choices=USV_HEIGHTS),
+    Param("hydrophone_depth", 0.0, "usv_height sea_surface: the hydrophone's depth below the sea surface", "m", low=0.0, high=1000.0),
+    Param("usv_heave_std", 0.25, "usv_height sea_surface: std of the hydrophone's z about it (waves)", "m", low=0.0, high=100.0, low_exclusive=True),
     Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True,
           basis="the estimator's default_gps_position_std"),
     Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True,
@@ -157,19 +160,21 @@ class PlannerNode(Node):
 
     # ---- inputs -------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix):
-        position, _ = enu_from_fix(msg, self.params["datum"])
-        if position is None:
+        height = self.params["usv_height"]
+        position, _ = usv_position_from_fix(msg, self.params["datum"], height, self.params["hydrophone_depth"])
+        if position is None or not np.all(np.isfinite(position)):
             self.counters["gps_rejected"] += 1
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
         # The estimator's rule (estimator_node._on_fix): a fix without a usable covariance gets
         # the default.
         cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
-        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(cov))
-                or np.min(np.diag(cov)) < 0 or not np.any(np.diag(cov) > 0)):
+        used = cov[:2, :2] if height == "sea_surface" else cov
+        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(used))
+                or np.min(np.diag(used)) < 0 or not np.any(np.diag(used) > 0)):
             self.counters["gps_covariance_defaulted"] += 1
             cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
-        self._position_cov = cov
+        self._position_cov = usv_position_covariance(np.nan_to_num(cov), height, self.params["usv_heave_std"])
 
     def _on_vel(self, msg: TwistWithCovarianceStamped):
         v = msg.twist.twist.linear
