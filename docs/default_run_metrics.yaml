@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087867131
-  rmse_position: 2.7450996044166915
-  rmse_velocity: 0.0981276174894128
-  final_position_error: 0.6066209027348257
-  mean_nees6: 2.649971963950648
-  mean_nees3: 1.837111910035596
+  rmse_position: 2.8494655895953342
+  rmse_velocity: 0.09859738217069554
+  final_position_error: 0.848604168795637
+  mean_nees6: 2.634957280302402
+  mean_nees3: 1.8476367800522129
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.4627050076351376
-  usv_matr: 0.11048914997792107
+  usv_mas: 2.4414842594786696
+  usv_matr: 0.10875636557614736
   auv_mas: 1.9995357598460441
   auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1461.9009366047235
-  sse_velocity: 1.8680316869448115
+  sse_position: 1575.1741043798497
+  sse_velocity: 1.8859600915573531
 steps: 201
 sim_time: 600.0
-wall_time: 7.9978071100003945
-real_time_factor: 75.02056398056472
+wall_time: 12.734555167000508
+real_time_factor: 47.11589781752257
 interrupted: false
 recording:
   recorded:
@@ -43,14 +43,22 @@ recording:
   lost: {}
 node_counters:
   usv_sim:
-    commands_rejected_nonfinite: 0
-    commands_clamped: 0
     command_timeouts: 0
+    commands_clamped: 0
+    commands_rejected_nonfinite: 0
     pings_lost: 0
     pings_without_auv_truth: 0
-  estimator: {}
+  estimator:
+    batch_check: 5
+    batch_check_skipped_manoeuvre: 11
+    depth_gated_outlier: 0
+    init_batch_done: 1
+    init_batch_not_gaussian: 2
+    init_fit_refused: 1
+    init_trimmed_foa: 0
+    initialised: 1
   planner:
-    gps_rejected: 0
     estimate_nonfinite: 0
-    gps_covariance_defaulted: 0
     estimate_turn_rate_nonfinite: 0
+    gps_covariance_defaulted: 0
+    gps_rejected: 0

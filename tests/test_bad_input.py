@@ -52,6 +52,13 @@ CASES = [
     ("run -p nonsense", "SECTION.NAME=VALUE"),
     ("run -p run.sed=3", "did you mean 'run.seed'"),
     ("run -p auv_sim.lockstep=false", "lockstep wiring"),
+    ("run -p auv_sim.case=case4", "auv_sim.case is a run setting: set run.case"),   # (review: labelled case1)
+    ("run -p planner.mode=straight", "planner.mode is a run setting: set run.mode"),
+    ("run -p usv_sim.seed=9", "usv_sim.seed is a run setting: set run.seed"),
+    ("run -p estimator.datum=[36.81,-121.9,0.0]", "another enu frame than the simulators'"),  # (review: 1108 m)
+    ("run -p estimator.datum=[1,2]", "estimator.datum [1.0, 2.0]: must be [latitude"),   # (review: after the start)
+    ("run -p usv_sim.datum=[95,0,0]", "usv_sim.datum [95.0, 0.0, 0.0]: must be [latitude"),
+    ("run --steps 3 --duration 30", "--steps 3 and --duration 30: give one of them"),
     ("run -p auv_sim.ping_interval=0.5", "set run.step_period"),    # (review: stalled 30 s, then failed)
     ("run -p usv_sim.start_time=1000", "the lockstep's timing"),
     ("run --mode zigzag", "run.mode"),

@@ -112,6 +112,42 @@ def test_a_run_folder_stands_for_its_bag_and_a_folder_without_one_says_so(run, t
     assert not (tmp_path / "r").exists()
 
 
+def test_plot_of_a_damaged_run_bag_is_one_line(run, tmp_path):
+    """foa plot on a run whose bag is cut short: one line and exit 2 (it was a traceback)."""
+    out, _ = run
+    data = (out / "bag" / "bag.mcap").read_bytes()
+    (tmp_path / "cut" / "bag").mkdir(parents=True)
+    (tmp_path / "cut" / "bag" / "bag.mcap").write_bytes(data[: int(len(data) * 0.8)])
+    proc = _foa("plot", str(tmp_path / "cut"))
+    assert proc.returncode == 2 and proc.stderr.startswith("foa plot: ") and "Traceback" not in proc.stderr, proc.stderr
+    assert "foa repair" in proc.stderr
+
+
+def test_replay_says_which_bag_parameters_it_overrode_and_warns_without_depth(run, tmp_path):
+    """The bag's estimator parameters a -p overrides are listed as overridden (the console used to
+    list the bag's value as the one used); a remap of a topic the estimator does not have, and a
+    bag without depth reports, get a warning (both used to pass in silence)."""
+    import dataclasses
+
+    import foreign_bags as fb
+
+    out, _ = run
+    proc = _foa("replay", str(out / "bag"), "--out", str(tmp_path / "r"), "--no-progress", "-p", "estimator.window_size=10",
+                "-r", "/usv/imu:=/usv/gps/vel")
+    assert proc.returncode == 0, proc.stderr
+    assert "-r /usv/imu:=/usv/gps/vel: the estimator has no topic /usv/imu" in proc.stderr, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert "overridden by -p / --params-file: window_size=10" in proc.stdout, proc.stdout
+    assert not any(line.startswith("estimator parameters from the bag") and "window_size" in line for line in lines)
+    assert "no depth report" not in proc.stderr
+    data = fb.generate(fb.ForeignScenario(geometry="weave", seed=5, n_pings=40))
+    fb.write_bag(tmp_path / "nodepth", dataclasses.replace(data, depth=[]))
+    proc = _foa("replay", str(tmp_path / "nodepth"), "--out", str(tmp_path / "r2"), "--no-progress",
+                "-p", f"estimator.datum=[{','.join(map(str, data.scenario.datum))}]")
+    assert proc.returncode in (0, 3), proc.stderr
+    assert "warning: no depth report on /usv/acoustic/depth" in proc.stderr, proc.stderr
+
+
 def test_info_on_a_killed_recorder_bag(runs):
     run = runs["killed"]
     assert not (run / "bag" / "metadata.yaml").exists()     # killed: never finalised

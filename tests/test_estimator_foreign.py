@@ -166,17 +166,6 @@ def _check_geometry(rows, data):
     assert 0.1 <= nees <= chi2.ppf(0.95, 3), f"mean 3-dof NEES {nees:.2f}"
 
 
-SURVEY_TURN_COVERAGE = pytest.mark.xfail(strict=True, reason="issue 13 open: survey #103 (90 deg turns at "
-                                         "0.02 rad/s) is tracked (second-half RMSE ~1.3 x the PCRLB) but the truth "
-                                         "is inside the 3-dof 99 % ellipsoid in 92 % of the second half (95 % "
-                                         "asked): through the turns the covariance is too tight. Since the USV's z "
-                                         "is taken at the sea surface (session 16; with the GNSS altitude it was "
-                                         "covered in >= 95 %); on seeds 300-311 that change gave a median "
-                                         "RMSE/PCRLB of 1.94 against 2.11 (bench_estimator --geometries "
-                                         "survey,survey_3mps --first-seed 300 --seeds 12). Diving #101, the "
-                                         "known limit here before (a ghost turn 60-100 m off), is tracked since")
-
-
 SURVEY_TURN_LOST = pytest.mark.xfail(strict=True, reason="issue 13 open: on survey #101 the track is 8-23 m off "
                                      "with a 5-9 m std through the first leg and turn, and leaves the second turn "
                                      "50-120 m off with a 6-10 m std: through a turn the FOAs hardly tell the models "
@@ -184,7 +173,7 @@ SURVEY_TURN_LOST = pytest.mark.xfail(strict=True, reason="issue 13 open: on surv
                                      "model's mean was 1-14 m off against the steady model's 6-25 m), so the steady "
                                      "model keeps most of the probability and the IMM's mixing pulls the turn model "
                                      "onto it")
-KNOWN_LIMITS = {"survey_turns": SURVEY_TURN_COVERAGE, "survey_turn_lost": SURVEY_TURN_LOST}
+KNOWN_LIMITS = {"survey_turn_lost": SURVEY_TURN_LOST}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=KNOWN_LIMITS[n]) if n in KNOWN_LIMITS else n

@@ -128,15 +128,15 @@ def test_node_takes_the_gps_covariances_as_the_estimator_does(ros_context):
         vel.twist.covariance = gps.velocity_covariance()
         node._on_fix(fix)
         node._on_vel(vel)
-        # (usv_height sea_surface, the default: the vertical is the heave's 0.25 m, not the GNSS's 3 m)
-        np.testing.assert_allclose(node._position_cov, np.diag([1.5 ** 2, 1.5 ** 2, 0.25 ** 2]))
+        # (usv_height sea_surface, the default: the vertical is usv_heave_std's 2 m, not the GNSS's 3 m)
+        np.testing.assert_allclose(node._position_cov, np.diag([1.5 ** 2, 1.5 ** 2, 2.0 ** 2]))
         np.testing.assert_allclose(node._velocity_cov, np.eye(3) * 0.07 ** 2)
         # Without covariances: the estimator's defaults (2 m, 0.1 m/s), counted.
         fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
         vel.twist.covariance = [0.0] * 36
         node._on_fix(fix)
         node._on_vel(vel)
-        np.testing.assert_allclose(node._position_cov, np.diag([4.0, 4.0, 0.25 ** 2]))
+        np.testing.assert_allclose(node._position_cov, np.diag([4.0, 4.0, 2.0 ** 2]))
         np.testing.assert_allclose(node._velocity_cov, np.eye(3) * 0.01)
         assert node.counters["gps_covariance_defaulted"] == 2
     finally:

@@ -97,7 +97,7 @@ def _stamp(msg):
 
 def _direct_estimates(path, datum):
     """The bag's inputs fed to FoaTracker directly, without ROS and without the node's own
-    conversion and association code: fixes to enu with pymap3d, the USV state at each FOA by
+    conversion and association code: fixes to enu with pymap3d (the hydrophone at the sea surface), the USV state at each FOA by
     linear interpolation between the GPS samples around its stamp (the larger covariance of
     the two), depth reports and FOAs in stamp order. Returns [(stamp ns, Estimate)] of the
     estimates the node publishes (those with a state)."""
@@ -113,8 +113,19 @@ def _direct_estimates(path, datum):
     def samples(topic, value, cov):
         return sorted(((_stamp(m) * 1e-9, value(m), cov(m)) for t, m in messages if t == topic), key=lambda s: s[0])
 
-    fixes = samples("/usv/gps/fix", lambda m: np.array(pymap3d.geodetic2enu(m.latitude, m.longitude, m.altitude, *datum)),
-                    lambda m: np.asarray(m.position_covariance, float).reshape(3, 3))
+    # (usv_height sea_surface, the node's default: the hydrophone at z = 0, the horizontal from
+    # the fix at the datum's altitude, the vertical variance usv_heave_std's 2^2 m^2)
+    def position(m):
+        east, north, _ = pymap3d.geodetic2enu(m.latitude, m.longitude, datum[2], *datum)
+        return np.array([east, north, 0.0])
+
+    def position_cov(m):
+        cov = np.asarray(m.position_covariance, float).reshape(3, 3).copy()
+        cov[2, :], cov[:, 2] = 0.0, 0.0
+        cov[2, 2] = 2.0 ** 2
+        return cov
+
+    fixes = samples("/usv/gps/fix", position, position_cov)
     vels = samples("/usv/gps/vel", lambda m: np.array([m.twist.twist.linear.x, m.twist.twist.linear.y,
                                                        m.twist.twist.linear.z]),
                    lambda m: np.asarray(m.twist.covariance, float).reshape(6, 6)[:3, :3])

@@ -117,3 +117,22 @@ def test_planner_cost_comparison_is_planned_swept_and_reported(tmp_path):
     assert "the paper's windowed CRLB against the posterior" in text
     row = next(line for line in text.splitlines() if line.startswith("| case1 |"))
     assert row.count("|") == 6 and "/2 |" in row, row
+
+
+def test_resuming_with_other_settings_is_refused(tmp_path):
+    """A sweep folder resumed with another --duration or -p: refused before anything runs (the
+    review's resume with --duration 60 in a 120-s folder reported the 120-s runs as its own);
+    the same settings, or new cells, resume."""
+    out = tmp_path / "S"
+    one = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9)
+    first = sweep.run_sweep(one, out, progress=False)
+    assert first.done == 1 and first.failed == 0
+    again = sweep.run_sweep(one, out, progress=False)
+    assert again.done == 0 and again.skipped == 1
+    for other in (sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=12),
+                  sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9,
+                                   overrides=["estimator.window_size=10"])):
+        with pytest.raises(sweep.SweepConflict, match="made with other settings"):
+            sweep.run_sweep(other, out, progress=False)
+    more = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight", "linear_follow"], duration=9)
+    assert sweep.run_sweep(more, out, progress=False).skipped == 1

@@ -76,7 +76,7 @@ def cmd_metrics(args) -> int:
         bag = locate_bag(args.bag)
         run_tables = tables.from_bag(bag)
     except BagReadError as exc:
-        print(f"foa metrics: {exc}", file=sys.stderr)
+        print(f"foa metrics: {exc} (foa repair makes a readable copy of what is intact)", file=sys.stderr)
         return 2
     if not len(run_tables.auv_truth.t):
         print(f"foa metrics: {bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
@@ -99,12 +99,19 @@ def cmd_metrics(args) -> int:
 def cmd_plot(args) -> int:
     import pathlib
 
+    from foa_bringup.bags import BagReadError
+
     folder = pathlib.Path(args.folder)
     if (folder / "bag").exists():
         from foa_analysis import tables
         from foa_analysis.plots import run_figures
 
-        paths = run_figures(tables.from_bag(folder / "bag"), folder / "figures", title=f"({folder.name})")
+        try:
+            run_tables = tables.from_bag(folder / "bag")
+        except BagReadError as exc:
+            print(f"foa plot: {exc} (foa repair makes a readable copy)", file=sys.stderr)
+            return 2
+        paths = run_figures(run_tables, folder / "figures", title=f"({folder.name})")
     elif (folder / "runs.csv").exists():
         from foa_analysis.sweep import draw_figures
 
@@ -140,7 +147,7 @@ def cmd_sweep(args) -> int:
             lease = domain_lease(args, "sweep")
         result = sweep.run_sweep(plan, args.out, workers=args.workers, scheduler=args.scheduler,
                                  progress=not args.no_progress, limit=args.limit, domain_id=args.domain_id)
-    except IsolationError as exc:
+    except (IsolationError, sweep.SweepConflict) as exc:
         print(f"foa sweep: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -192,11 +192,38 @@ def completeness(out) -> tuple:
     return done, int(plan.get("runs", 0))
 
 
+class SweepConflict(ValueError):
+    """A sweep folder holds runs of a cell made with other settings than the plan's."""
+
+
+def _cell_settings(tasks) -> dict:
+    """{"study:cell": [the cell's overrides..., "config=PATH"]}: what a cell's runs are a function of
+    besides their seed (the duration, T0, N and node settings are among the overrides)."""
+    settings = {}
+    for t in tasks:
+        settings.setdefault(f"{t.study}:{t.cell}", [*(str(o) for o in t.overrides if not str(o).startswith("run.seed=")),
+                                                    f"config={t.config_path}"])
+    return settings
+
+
 def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, domain_id=None) -> SweepResult:
     out = pathlib.Path(out)
+    settings = _cell_settings(tasks)
+    plan_path = out / "plan.yaml"
+    if plan_path.exists():
+        # A resumed sweep takes the runs already there: only if they were made as it would make them
+        # (a resume with another --duration or -p once reported the old runs as the new ones).
+        earlier = (yaml.safe_load(plan_path.read_text()) or {}).get("settings") or {}
+        clash = sorted(cell for cell in settings if cell in earlier and earlier[cell] != settings[cell])
+        if clash:
+            cell = clash[0]
+            raise SweepConflict(f"{out} holds runs of {len(clash)} of these cells made with other settings "
+                                f"({cell}: {earlier[cell]} there, {settings[cell]} now): choose another --out, "
+                                "or remove the folder to start again")
     (out / "traces").mkdir(parents=True, exist_ok=True)
-    (out / "plan.yaml").write_text(yaml.safe_dump(
-        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks})}, sort_keys=False))
+    plan_path.write_text(yaml.safe_dump(
+        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks}), "settings": settings},
+        sort_keys=False))
     rows = {(r["study"], r["cell"], int(r["seed"])): r for r in read_rows(out / "runs.csv")}
     todo = [t for t in tasks if t.key not in rows]
     skipped = len(tasks) - len(todo)

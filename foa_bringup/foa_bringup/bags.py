@@ -96,7 +96,8 @@ def read_messages(path, topics=None) -> Iterator[BagMessage]:
                 messages = [BagMessage(c.topic, c.msgtype, t, bytes(raw))
                             for c, t, raw in reader.messages(connections=connections)] if connections else []
         except Exception as exc:   # rosbags raises several types for damaged files
-            why = f"{type(exc).__name__}: {exc}"
+            why = (f"{type(exc).__name__}: {exc}" if not path.is_dir() or (path / "metadata.yaml").exists()
+                   else "no metadata.yaml: its recorder did not finish")
         else:
             yield from messages
             return

@@ -310,8 +310,20 @@ def cmd_replay(args) -> int:
         return _play_at_rate(args)
     parameters, from_bag = _replay_parameters(args)
     remaps = _remap_args(args)
-    if from_bag:
-        print("estimator parameters from the bag's run config: " + " ".join(f"{k}={v}" for k, v in from_bag.items()))
+    topics = {parameters.get(name, _estimator_default(name)) for name in (
+        "foa_topic", "depth_topic", "gps_fix_topic", "gps_vel_topic", "estimate_topic", "odometry_topic", "path_topic")}
+    for item in args.remap or []:
+        source = item.partition(":=")[0]
+        if source.startswith("/") and source not in topics:
+            # (-r FROM:=TO renames the estimator's topic FROM: one it does not have changes nothing)
+            print(f"warning: -r {item}: the estimator has no topic {source} (its topics: {', '.join(sorted(topics))}); "
+                  "this remap changes nothing", file=sys.stderr)
+    kept = {k: v for k, v in from_bag.items() if parameters.get(k) == v}
+    if kept:
+        print("estimator parameters from the bag's run config: " + " ".join(f"{k}={v}" for k, v in kept.items()))
+    overridden = {k: parameters[k] for k in from_bag if k not in kept}
+    if overridden:
+        print("... overridden by -p / --params-file: " + " ".join(f"{k}={v}" for k, v in overridden.items()))
     if not args.out:
         raise BadInput("--out DIR is required (unless --rate is given)")
     out = pathlib.Path(args.out)
@@ -378,6 +390,10 @@ def _replay_into(args, out, remaps, parameters, view) -> int:
             lease.release()
     if result.ignored_topics:
         print(f"ignored topics (not estimator inputs): {', '.join(result.ignored_topics)}")
+    if result.depth_topic and not result.messages_played.get(result.depth_topic, 0):
+        print(f"warning: no depth report on {result.depth_topic} in the bag: the AUV's depth came from the FOAs "
+              "alone, weakly (errors of tens of metres in z); remap with -r if they are there under another name",
+              file=sys.stderr)
     if result.read_error:
         print(f"warning: {result.read_error}; replayed what could be read", file=sys.stderr)
     rtf = result.sim_time / result.wall_time if result.wall_time > 0 else float("inf")
@@ -421,6 +437,8 @@ def _run_config(args):
         value = getattr(args, key, None)
         if value is not None:
             overrides.append(f"run.{key}={value}")
+    if getattr(args, "steps", None) is not None and getattr(args, "duration", None) is not None:
+        raise BadInput(f"--steps {args.steps} and --duration {args.duration:g}: give one of them")
     if getattr(args, "steps", None) is not None:
         if args.steps < 1:
             raise BadInput(f"--steps {args.steps}: must be >= 1")

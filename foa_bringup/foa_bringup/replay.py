@@ -62,6 +62,7 @@ class ReplayResult:
     messages_played: Counter = field(default_factory=Counter)
     estimates: int = 0
     ignored_topics: tuple = ()
+    depth_topic: str = ""           # the estimator's depth input (messages_played says how many it got)
     read_error: str = ""
     counters: dict = field(default_factory=dict)
     wall_time: float = 0.0
@@ -216,6 +217,7 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
                                        "estimator needs the USV's position and velocity at every FOA: remap with "
                                        "-r if it is there under another name")
         result.ignored_topics = tuple(sorted(set(available) - set(inputs)))
+        result.depth_topic = estimator.resolve_topic_name(estimator.params["depth_topic"])
         for topic in missing:
             inputs.pop(topic)
         player = BagPlayer(inputs, outputs, context=context)

@@ -184,6 +184,11 @@ def validate(cfg: dict) -> None:
         raise ConfigError(str(exc)) from None
 
 
+# Node parameters that foa run sets from the run settings it labels its outputs with.
+RUN_LABELS = {("auv_sim", "case"): "case", ("planner", "mode"): "mode", ("auv_sim", "seed"): "seed",
+              ("usv_sim", "seed"): "seed", ("planner", "seed"): "seed"}
+
+
 def steps(cfg: dict) -> int:
     return int(round(cfg["run"]["duration"] / cfg["run"]["step_period"]))
 
@@ -205,6 +210,12 @@ def node_parameters(cfg: dict) -> dict:
         clash = set(cfg["nodes"][node]) & set(WIRING)
         if clash:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
+        labels = [(name, RUN_LABELS[node, name]) for name in sorted(cfg["nodes"][node]) if (node, name) in RUN_LABELS]
+        if labels:
+            # (set per node they would run, while the folder, summary and config said otherwise)
+            name, key = labels[0]
+            raise ConfigError(f"{node}.{name} is a run setting: set run.{key} (the run folder, summary and "
+                              "sweep cells are labelled with it)")
         timing = set(cfg["nodes"][node]) & set(TIMING)
         if timing:
             names = ", ".join(f"{node}.{name}" for name in sorted(timing))
@@ -216,12 +227,29 @@ def node_parameters(cfg: dict) -> dict:
     from usv_sim.node import PARAMS as USV_PARAMS
 
     datum = params["usv_sim"].get("datum", next(p.default for p in USV_PARAMS if p.name == "datum"))
+    _check_datum("usv_sim", datum)
     for node in ("estimator", "planner"):
         params[node].setdefault("datum", list(datum))
+        _check_datum(node, params[node]["datum"])
+        if [float(v) for v in params[node]["datum"][:2]] != [float(v) for v in datum[:2]]:
+            # The metrics compare the estimates with the simulators' truth in their enu frame.
+            raise ConfigError(f"{node}.datum {list(params[node]['datum'])}: another enu frame than the simulators' "
+                              f"(usv_sim.datum {list(datum)}); set usv_sim.datum, which the estimator and the planner "
+                              "take (only the altitude may differ: a GNSS altitude reference off the sea surface)")
     # The planner never asks the simulated USV for more speed than it has.
     params["planner"].setdefault("max_speed", float(params["usv_sim"].get(
         "max_speed", next(p.default for p in USV_PARAMS if p.name == "max_speed"))))
     return params
+
+
+def _check_datum(node, datum) -> None:
+    """A datum [lat deg, lon deg, alt m] with |lat| <= 90 and |lon| <= 180, all finite (refused
+    here, before anything starts, rather than by the node once the graph runs)."""
+    ok = isinstance(datum, (list, tuple)) and len(datum) == 3 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in datum)
+    if not ok or abs(datum[0]) > 90.0 or abs(datum[1]) > 180.0:
+        raise ConfigError(f"{node}.datum {datum!r}: must be [latitude deg (-90..90), longitude deg (-180..180), "
+                          "altitude m]")
 
 
 def to_yaml(cfg: dict) -> str:

@@ -39,6 +39,14 @@ class RunSummary:
     analysis_rows: list = field(default_factory=list)   # the post-run hooks' summary rows
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """safe_dump without anchors and aliases: a value shared by two nodes (the datum) is
+    written out at each, as a reader expects."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
 def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
             chunk_size: int = 256 * 1024, live=None) -> RunSummary:
     """live: a foa_bringup.live_view.LiveView shown every recorded message (it only observes:
@@ -54,9 +62,9 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
     config_text = runconfig.to_yaml(cfg)
     # Written before tick 0, so that a killed run leaves its config, seed and settings behind
     # (the bag's MCAP metadata record, written first in the file, carries them too).
-    (out_dir / "config.yaml").write_text(yaml.safe_dump(
+    (out_dir / "config.yaml").write_text(yaml.dump(
         {"config": cfg, "node_parameters": runconfig.node_parameters(cfg),
-         "graph": "processes" if processes else "in-process"}, sort_keys=False))
+         "graph": "processes" if processes else "in-process"}, Dumper=_PlainDumper, sort_keys=False))
     writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
                        custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:

@@ -92,9 +92,9 @@ def usv_position_from_fix(msg, datum, usv_height: str = "sea_surface", hydrophon
     return np.array([east, north, -float(hydrophone_depth)]), ""
 
 
-def usv_position_covariance(cov, usv_height: str = "sea_surface", heave_std: float = 0.25):
+def usv_position_covariance(cov, usv_height: str = "sea_surface", heave_std: float = 2.0):
     """The (3, 3) covariance of usv_position_from_fix's position from the fix's covariance: in
-    sea_surface mode the vertical is the sea state's (heave_std^2), uncorrelated with the
+    sea_surface mode the vertical is heave_std^2 (the estimator's usv_heave_std), uncorrelated with the
     horizontal."""
     cov = np.array(cov, dtype=float).reshape(3, 3)
     if usv_height == "sea_surface":

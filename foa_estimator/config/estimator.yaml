@@ -56,8 +56,11 @@ estimator:
     # basis: the simulators' and the contract's USV: the hydrophone at the surface; set your
     # vehicle's
     hydrophone_depth: 0.0  # usv_height sea_surface: the hydrophone's depth below the sea surface [m] (>= 0, <= 1000)
-    # basis: a moderate sea's heave; far below a GNSS's vertical error
-    usv_heave_std: 0.25  # usv_height sea_surface: std of the hydrophone's z about it (waves) [m] (> 0, <= 100)
+    # basis: the vertical std the estimator was validated with (the simulated GNSS's 2 m): a sea's
+    # heave alone (0.25 m) shrinks the FOA noise budget, and the initial fit's chi-square test
+    # then refused a manoeuvring AUV's batches for 700 s
+    # (tests/test_closed_loop_stays_with_auv.py)
+    usv_heave_std: 2.0  # usv_height sea_surface: std of the hydrophone's z about it (heave, draft, a pole-mounted hydrophone's swing) [m] (> 0, <= 100)
     # basis: usv_height sea_surface: the tilt of the local vertical, d/R, shifts a 100 m deep AUV
     # by 1.6 m at 100 km
     max_datum_distance: 100000.0  # GPS fixes farther than this (horizontally) from the datum are refused (a wrong datum; with usv_height sea_surface the local vertical tilts by d/R from the enu z: 0.9 deg at 100 km; with gps_altitude the enu plane leaves the sea by d^2/2R: 31 m at 20 km, so lower it) [m] (>= 1, <= 10000000)

@@ -47,7 +47,7 @@ planner:
     sound_speed_std: 1.0  # sound speed uncertainty sigma_c in the FOA variance [m/s] (>= 0, <= 100)
     usv_height: "sea_surface"  # the USV hydrophone's z: sea_surface (z = -hydrophone_depth; the fix's altitude unused) or gps_altitude (the fix's altitude against the datum's); as the estimator's (one of sea_surface, gps_altitude)
     hydrophone_depth: 0.0  # usv_height sea_surface: the hydrophone's depth below the sea surface [m] (>= 0, <= 1000)
-    usv_heave_std: 0.25  # usv_height sea_surface: std of the hydrophone's z about it (waves) [m] (> 0, <= 100)
+    usv_heave_std: 2.0  # usv_height sea_surface: std of the hydrophone's z about it (heave, draft, a pole-mounted hydrophone's swing); as the estimator's [m] (> 0, <= 100)
     # basis: the estimator's default_gps_position_std
     default_gps_position_std: 2.0  # USV position std when a fix has no covariance [m] (> 0, <= 1000)
     # basis: the estimator's default_gps_velocity_std

@@ -70,7 +70,7 @@ PARAMS = (
           basis="the estimator's sound_speed_std"),
     Param("usv_height", "sea_surface", "the USV hydrophone's z: sea_surface (z = -hydrophone_depth; the fix's altitude unused) or gps_altitude (the fix's altitude against the datum's); as the estimator's", choices=USV_HEIGHTS),
     Param("hydrophone_depth", 0.0, "usv_height sea_surface: the hydrophone's depth below the sea surface", "m", low=0.0, high=1000.0),
-    Param("usv_heave_std", 0.25, "usv_height sea_surface: std of the hydrophone's z about it (waves)", "m", low=0.0, high=100.0, low_exclusive=True),
+    Param("usv_heave_std", 2.0, "usv_height sea_surface: std of the hydrophone's z about it (heave, draft, a pole-mounted hydrophone's swing); as the estimator's", "m", low=0.0, high=100.0, low_exclusive=True),
     Param("default_gps_position_std", 2.0, "USV position std when a fix has no covariance", "m", low=0.0, high=1000.0, low_exclusive=True,
           basis="the estimator's default_gps_position_std"),
     Param("default_gps_velocity_std", 0.1, "USV velocity std when a velocity has no covariance", "m/s", low=0.0, high=100.0, low_exclusive=True,
