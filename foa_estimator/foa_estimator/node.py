@@ -176,7 +176,9 @@ class EstimatorNode(Node):
         # (with usv_height sea_surface the altitude is not used: a NaN one, "no altitude", is fine)
         if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
                 and (math.isfinite(msg.altitude) or (height == "sea_surface" and math.isnan(msg.altitude)))):
-            return self._reject("gps_fix_nonfinite")
+            hint = ("(a fix without altitude: usv_height sea_surface, the default, does not need it)"
+                    if math.isnan(msg.altitude) and math.isfinite(msg.latitude) and math.isfinite(msg.longitude) else "")
+            return self._reject("gps_fix_nonfinite", hint)
         datum = self._datum(msg)
         position, reason = usv_position_from_fix(msg, datum, height, self.params["hydrophone_depth"])
         if position is None:
