@@ -28,6 +28,8 @@ EXECUTABLES = {"sim_clock": "sim_clock_node", "auv_sim": "auv_sim_node", "usv_si
                "estimator": "estimator_node", "planner": "planner_node"}
 
 
+# The node processes of `foa run --processes`, in the order they are started.
+PROCESS_ORDER = ("sim_clock", "auv_sim", "usv_sim", "estimator", "planner")
 OWN_NODE_NAMES = ("sim_clock", "auv_sim", "usv_sim", "estimator", "planner", "recorder")
 GUARD_PERIOD_S = 0.25
 
@@ -176,18 +178,18 @@ def _finish(outcome: RunOutcome, recorder, nodes, context) -> None:
     context.destroy()
 
 
-def _left_counters(folder, executables) -> dict:
-    """{node name: counters} that the node processes left in `folder` when they ended, in the
-    order they were started (a node killed before it could write leaves none)."""
+def _left_counters(folder, names) -> dict:
+    """{node name: counters} that the node processes `names` left in `folder` when they ended
+    (NAME.yaml, foa_common.node_main), in that order; a node killed before it could write
+    leaves none."""
     import pathlib
 
     import yaml
 
-    files = {path.stem: path for path in pathlib.Path(folder).glob("*.yaml")}
-    order = [name for name, executable in EXECUTABLES.items() if executable in executables]
     found = {}
-    for name in sorted(files, key=lambda n: (order.index(n) if n in order else len(order), n)):
-        counters = yaml.safe_load(files[name].read_text())
+    for name in names:
+        path = pathlib.Path(folder) / f"{name}.yaml"
+        counters = yaml.safe_load(path.read_text()) if path.exists() else None
         if isinstance(counters, dict):
             found[name] = {str(k): int(v) for k, v in counters.items()}
     return found
@@ -239,7 +241,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
             # (each node process leaves its counters there when it ends: foa_common.node_main)
             counters_dir = tempfile.TemporaryDirectory(prefix="foa_counters_")
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), **{COUNTERS_DIR_ENV: counters_dir.name})
-            for name in ["sim_clock", "auv_sim", "usv_sim", "estimator", "planner"]:
+            for name in PROCESS_ORDER:
                 children.append(subprocess.Popen([EXECUTABLES[name], *ros_args(params[name])], env=env,
                                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                                  start_new_session=True,
@@ -301,7 +303,7 @@ def run_graph(cfg: dict, writer=None, processes=False, progress=False, domain_id
             executor.shutdown()
         _finish(outcome, nodes[0] if nodes else None, nodes, context)
         if counters_dir is not None:
-            outcome.counters.update(_left_counters(counters_dir.name, [child.args[0] for child in children]))
+            outcome.counters.update(_left_counters(counters_dir.name, PROCESS_ORDER[:len(children)]))
             counters_dir.cleanup()
         if lease is not None:
             lease.release()

@@ -210,10 +210,10 @@ def node_parameters(cfg: dict) -> dict:
         clash = set(cfg["nodes"][node]) & set(WIRING)
         if clash:
             raise ConfigError(f"{node}: {sorted(clash)} are set by foa run (the lockstep wiring)")
-        labels = [(name, RUN_LABELS[node, name]) for name in sorted(cfg["nodes"][node]) if (node, name) in RUN_LABELS]
-        if labels:
+        label = next((name for name in sorted(cfg["nodes"][node]) if (node, name) in RUN_LABELS), None)
+        if label is not None:
             # (set per node they would run, while the folder, summary and config said otherwise)
-            name, key = labels[0]
+            name, key = label, RUN_LABELS[node, label]
             raise ConfigError(f"{node}.{name} is a run setting: set run.{key} (the run folder, summary and "
                               "sweep cells are labelled with it)")
         timing = set(cfg["nodes"][node]) & set(TIMING)

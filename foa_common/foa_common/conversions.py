@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pymap3d
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import NavSatStatus
+from sensor_msgs.msg import NavSatFix, NavSatStatus
 
 from foa_common.lockstep import ns_to_time, time_to_ns
 
@@ -75,19 +75,32 @@ def state_from_odometry(msg: Odometry):
 USV_HEIGHTS = ("sea_surface", "gps_altitude")
 
 
-def usv_position_from_fix(msg, datum, usv_height: str = "sea_surface", hydrophone_depth: float = 0.0):
-    """(ENU position (3,), "") of the USV's hydrophone from a usable NavSatFix, else (None,
-    reason) as enu_from_fix; with usv_height "sea_surface" its z is -hydrophone_depth and the
-    fix's altitude is not needed (a NaN altitude is accepted)."""
-    if usv_height == "gps_altitude":
-        return enu_from_fix(msg, datum)
-    if usv_height != "sea_surface":
+def fix_refusal(msg, usv_height: str = "sea_surface") -> str:
+    """Why a NavSatFix is unusable, "" if it is usable: "gps_no_fix" for a status below
+    STATUS_FIX, "gps_fix_nonfinite" for a NaN/Inf latitude or longitude, an Inf altitude, or a
+    NaN one ("no altitude") where usv_height gps_altitude needs it."""
+    if usv_height not in USV_HEIGHTS:
         raise ValueError(f"usv_height {usv_height!r}: one of {', '.join(USV_HEIGHTS)}")
     if msg.status.status < NavSatStatus.STATUS_FIX:
-        return None, "gps_no_fix"
-    if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude)) or math.isinf(msg.altitude):
-        return None, "gps_fix_nonfinite"
+        return "gps_no_fix"
+    altitude_ok = math.isfinite(msg.altitude) or (usv_height == "sea_surface" and math.isnan(msg.altitude))
+    if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude) and altitude_ok):
+        return "gps_fix_nonfinite"
+    return ""
+
+
+def usv_position_from_fix(msg, datum, usv_height: str = "sea_surface", hydrophone_depth: float = 0.0):
+    """(ENU position (3,), "") of the USV's hydrophone from a usable NavSatFix, else (None,
+    fix_refusal's reason). datum: [lat deg, lon deg, alt m] of the enu origin (pymap3d does the
+    geodesy). With usv_height "sea_surface" its z is -hydrophone_depth and the fix's altitude is
+    not used (the horizontal is taken at the datum's altitude); with "gps_altitude" it is the
+    fix's position as it stands."""
+    reason = fix_refusal(msg, usv_height)
+    if reason:
+        return None, reason
     lat0, lon0, alt0 = datum
+    if usv_height == "gps_altitude":
+        return np.array(pymap3d.geodetic2enu(msg.latitude, msg.longitude, msg.altitude, lat0, lon0, alt0)), ""
     east, north, _ = pymap3d.geodetic2enu(msg.latitude, msg.longitude, alt0, lat0, lon0, alt0)
     return np.array([east, north, -float(hydrophone_depth)]), ""
 
@@ -105,14 +118,15 @@ def usv_position_covariance(cov, usv_height: str = "sea_surface", heave_std: flo
     return cov
 
 
-def enu_from_fix(msg, datum):
-    """(ENU position (3,), "") of a usable NavSatFix, else (None, reason): "gps_no_fix" for a
-    status below STATUS_FIX, "gps_fix_nonfinite" for a NaN/Inf latitude, longitude or altitude.
-    datum: [lat deg, lon deg, alt m] of the enu origin (pymap3d does the geodesy)."""
-    if msg.status.status < NavSatStatus.STATUS_FIX:
-        return None, "gps_no_fix"
-    values = (msg.latitude, msg.longitude, msg.altitude)
-    if not all(math.isfinite(v) for v in values):
-        return None, "gps_fix_nonfinite"
-    lat0, lon0, alt0 = datum
-    return np.array(pymap3d.geodetic2enu(*values, lat0, lon0, alt0)), ""
+def usv_fix_covariance(msg, usv_height: str, heave_std: float, default_std: float):
+    """(usv_position_covariance of a NavSatFix's covariance, whether the fix's own was usable):
+    a covariance of type UNKNOWN, non-finite, with a negative or no positive variance in the
+    part that is used (the horizontal only, with sea_surface) is replaced by default_std^2 I.
+    The estimator's and the planner's one rule."""
+    cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
+    used = cov[:2, :2] if usv_height == "sea_surface" else cov
+    usable = (msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN and bool(np.all(np.isfinite(used)))
+              and np.min(np.diag(used)) >= 0 and bool(np.any(np.diag(used) > 0)))
+    if not usable:
+        cov = np.eye(3) * float(default_std) ** 2
+    return usv_position_covariance(np.nan_to_num(cov), usv_height, heave_std), usable

@@ -24,9 +24,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from sensor_msgs.msg import NavSatFix, NavSatStatus
+from sensor_msgs.msg import NavSatFix
 
-from foa_common.conversions import USV_HEIGHTS, usv_position_covariance, usv_position_from_fix
+from foa_common.conversions import USV_HEIGHTS, fix_refusal, usv_fix_covariance, usv_position_from_fix
 from foa_common.lockstep import LockstepParticipant, ns_to_time, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -170,15 +170,12 @@ class EstimatorNode(Node):
 
     def _on_fix(self, msg: NavSatFix):
         t = time_to_ns(msg.header.stamp) * 1e-9
-        if msg.status.status < NavSatStatus.STATUS_FIX:
-            return self._reject("gps_no_fix")
         height = self.params["usv_height"]
-        # (with usv_height sea_surface the altitude is not used: a NaN one, "no altitude", is fine)
-        if not (math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
-                and (math.isfinite(msg.altitude) or (height == "sea_surface" and math.isnan(msg.altitude)))):
-            hint = ("(a fix without altitude: usv_height sea_surface, the default, does not need it)"
-                    if math.isnan(msg.altitude) and math.isfinite(msg.latitude) and math.isfinite(msg.longitude) else "")
-            return self._reject("gps_fix_nonfinite", hint)
+        reason = fix_refusal(msg, height)
+        if reason:
+            nan_altitude = math.isnan(msg.altitude) and math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
+            return self._reject(reason, "(a fix without altitude: usv_height sea_surface, the default, does not need it)"
+                                if reason == "gps_fix_nonfinite" and nan_altitude else "")
         datum = self._datum(msg)
         position, reason = usv_position_from_fix(msg, datum, height, self.params["hydrophone_depth"])
         if position is None:
@@ -189,14 +186,10 @@ class EstimatorNode(Node):
                 f"GPS fix {distance / 1000:.0f} km from the datum {datum}: refused; set the "
                 "estimator's datum parameter near the operating area", throttle_duration_sec=10.0)
             return self._reject("gps_fix_far_from_datum")
-        cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
-        used = cov[:2, :2] if height == "sea_surface" else cov    # (the part of it that is used)
-        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(used))
-                or np.min(np.diag(used)) < 0 or not np.any(np.diag(used) > 0)):
-            if msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
-                self.counters["gps_fix_bad_covariance_defaulted"] += 1
-            cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
-        cov = usv_position_covariance(np.nan_to_num(cov), height, self.params["usv_heave_std"])
+        cov, usable = usv_fix_covariance(msg, height, self.params["usv_heave_std"],
+                                         self.params["default_gps_position_std"])
+        if not usable and msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
+            self.counters["gps_fix_bad_covariance_defaulted"] += 1
         self.association.add_fix(t, position, cov)
         self._after_gps()
 

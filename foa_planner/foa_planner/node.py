@@ -25,7 +25,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from sensor_msgs.msg import NavSatFix
 
-from foa_common.conversions import USV_HEIGHTS, usv_position_covariance, usv_position_from_fix
+from foa_common.conversions import USV_HEIGHTS, usv_fix_covariance, usv_position_from_fix
 from foa_common.lockstep import LockstepParticipant, time_to_ns
 from foa_common.node_main import run_node
 from foa_common.params import Param, ParameterError, declare_all
@@ -166,15 +166,12 @@ class PlannerNode(Node):
             self.counters["gps_rejected"] += 1
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
-        # The estimator's rule (estimator_node._on_fix): a fix without a usable covariance gets
-        # the default.
-        cov = np.array(msg.position_covariance, dtype=float).reshape(3, 3)
-        used = cov[:2, :2] if height == "sea_surface" else cov
-        if (msg.position_covariance_type == NavSatFix.COVARIANCE_TYPE_UNKNOWN or not np.all(np.isfinite(used))
-                or np.min(np.diag(used)) < 0 or not np.any(np.diag(used) > 0)):
+        # The estimator's rule (conversions.usv_fix_covariance): a fix without a usable covariance
+        # gets the default.
+        self._position_cov, usable = usv_fix_covariance(msg, height, self.params["usv_heave_std"],
+                                                        self.params["default_gps_position_std"])
+        if not usable:
             self.counters["gps_covariance_defaulted"] += 1
-            cov = np.eye(3) * self.params["default_gps_position_std"] ** 2
-        self._position_cov = usv_position_covariance(np.nan_to_num(cov), height, self.params["usv_heave_std"])
 
     def _on_vel(self, msg: TwistWithCovarianceStamped):
         v = msg.twist.twist.linear
