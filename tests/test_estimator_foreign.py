@@ -193,20 +193,9 @@ SWAPPED_STAMPS = pytest.mark.xfail(strict=True, reason="issue 13 open: FOA stamp
                                    "track covers the truth again but is not TRACKING-and-covered within the bounds")
 
 
-CIRCLE_GHOST_BEFORE_BURST = pytest.mark.xfail(strict=True, reason="issue 10 open: on circle #41 (the USV "
-                                              "circling a straight AUV at 60 m) the IMM's turn models hold a ghost "
-                                              "turn 25-100 m off, TRACKING, from ping ~32 (both with the sea-surface "
-                                              "USV z and with the GNSS altitude); with the GNSS altitude the track "
-                                              "happened to be right again by ping 194, so the burst at ping 200 met "
-                                              "a good track; now it meets the ghost, which the burst does not clear "
-                                              "(its estimates from ping 100 to 260 are 55-160 m off)")
-
-
 def _fault_marks(fault, geometry, seed):
     if fault == "swap_pairs":
         return SWAPPED_STAMPS
-    if (fault, geometry, seed) == ("burst", "circle", 41):
-        return CIRCLE_GHOST_BEFORE_BURST
     return ()
 
 

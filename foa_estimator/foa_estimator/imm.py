@@ -320,8 +320,12 @@ def _models_of(h: GaussianHypothesis, mot: ImmMotion):
     mu = np.asarray(h.model_probabilities, dtype=float) if len(h.model_probabilities) == m else mot.initial
     means, covs = np.zeros((m, 7)), np.zeros((m, 7, 7))
     means[:, :6], covs[:, :6, :6] = h.x, h.P
-    # The turn rates the models had (uncorrelated with the new six states), else 0 +- the prior.
-    means[:, 6] = h.model_means[:, 6] if known else 0.0
+    # The turn rates the models had (uncorrelated with the new six states), else each turn
+    # model's start rate (turn_rate_prior_means, what a CV model hands it at every mixing) +- the
+    # prior: seeded at 0, a left and a right turn model start as copies of the steady model, and
+    # a track handed over in a turn (case 4: 0.05 rad/s) took ~40 s to pick it up (closed loop
+    # case 4, seeds 0-15: median mean NEES6 15.5 -> 9.9 optimized, 50 -> 36 LinearFollow).
+    means[:, 6] = h.model_means[:, 6] if known else np.where(mot.turn_rate_noises > 0.0, mot.turn_rate_prior_means, 0.0)
     covs[:, 6, 6] = h.model_covariances[:, 6, 6] if known else mot.turn_rate_prior_std ** 2
     if not known and h.turn_state is not None:
         # A batch fitted by a coordinated turn (the initiator): the turn models start from the
