@@ -257,3 +257,13 @@ def test_replaying_the_run_bag_reproduces_its_estimates(runs, tmp_path):
         assert (a.position.x, a.position.y, a.position.z, a.velocity.x) == (b.position.x, b.position.y, b.position.z,
                                                                              b.velocity.x)
         assert list(a.covariance) == list(b.covariance)
+    # The replay scored against the run's truth (`foa metrics REPLAY --truth RUN`): the run's
+    # own metrics, since the estimates are the same; without --truth the replay has no truth.
+    scored = _foa("metrics", str(tmp_path / "replay"), "--truth", str(run), "--json")
+    assert scored.returncode == 0, scored.stderr
+    from_run = yaml.safe_load((run / "metrics.yaml").read_text())["metrics"]
+    scored = yaml.safe_load(scored.stdout)
+    for key in ("estimates", "rmse_position", "rmse_velocity", "mean_nees6", "usv_mas", "diverged"):
+        assert scored[key] == pytest.approx(from_run[key], rel=1e-9), key
+    bare = _foa("metrics", str(tmp_path / "replay"))
+    assert bare.returncode == 2 and "--truth" in bare.stderr, bare.stderr

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 from foa_bringup.cli import BadInput, add_domain_option, domain_lease
 
@@ -15,7 +16,13 @@ from foa_bringup.cli import BadInput, add_domain_option, domain_lease
 def add_metrics(sub) -> None:
     """`foa metrics BAG`."""
     met = sub.add_parser("metrics", help="metrics of a bag with ground truth (AE, RMSE, NEES, MAS/MATR, divergence)")
-    met.add_argument("bag", help="rosbag2 bag folder, .mcap file, or a foa run folder (its bag/)")
+    met.add_argument("bag", help="rosbag2 bag folder, .mcap file, a foa run folder (its bag/) or a foa replay "
+                     "output folder (its estimates/)")
+    met.add_argument("--truth", metavar="BAG",
+                     help="score the estimates of `bag` against the ground truth (and the USV's commands) of this "
+                          "bag instead, e.g. `foa metrics REPLAY_OUT --truth RUN`: a replay of a run's bag, with "
+                          "other estimator parameters, against the run's truth (both in the run's enu frame: keep "
+                          "the datum the bag carries)")
     met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
     met.add_argument("--json", action="store_true", help="print JSON")
     met.set_defaults(func=cmd_metrics)
@@ -75,13 +82,28 @@ def cmd_metrics(args) -> int:
     try:
         bag = locate_bag(args.bag)
         run_tables = tables.from_bag(bag)
+        truth_bag = locate_bag(args.truth) if args.truth else bag
+        truth_tables = tables.from_bag(truth_bag) if args.truth else run_tables
     except BagReadError as exc:
         print(f"foa metrics: {exc} (foa repair makes a readable copy of what is intact)", file=sys.stderr)
         return 2
-    if not len(run_tables.auv_truth.t):
-        print(f"foa metrics: {bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with",
+    if not len(truth_tables.auv_truth.t):
+        hint = "" if args.truth else " (a replay's output: give the bag it replayed with --truth)"
+        print(f"foa metrics: {truth_bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with{hint}",
               file=sys.stderr)
         return 2
+    if args.truth:
+        est, truth = run_tables.estimates, truth_tables.auv_truth
+        if not len(est.t):
+            print(f"foa metrics: {bag} has no estimates (/auv/estimate) to score", file=sys.stderr)
+            return 2
+        if est.t[-1] < truth.t[0] or est.t[0] > truth.t[-1]:
+            print(f"foa metrics: the estimates of {bag} (stamps {est.t[0]:.1f}-{est.t[-1]:.1f} s) do not overlap "
+                  f"the ground truth of {truth_bag} ({truth.t[0]:.1f}-{truth.t[-1]:.1f} s): not a replay of it",
+                  file=sys.stderr)
+            return 2
+        run_tables = replace(run_tables, auv_truth=truth, usv_truth=truth_tables.usv_truth,
+                             commands=truth_tables.commands if not len(run_tables.commands.t) else run_tables.commands)
     result = metrics.run_metrics(run_tables, limit)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
@@ -89,7 +111,7 @@ def cmd_metrics(args) -> int:
         # The YAML of a run's metrics.yaml `metrics:` entry, without the per-run sums of squares
         # that the sweep pools (and with the bag's seed).
         shown = {key: value for key, value in result.as_dict().items() if not key.startswith("sse_")}
-        seed = bag_custom_data(bag).get("seed")
+        seed = bag_custom_data(bag).get("seed", bag_custom_data(truth_bag).get("seed"))
         if seed is not None:
             shown["seed"] = int(seed) if str(seed).isdigit() else seed
         print(yaml.safe_dump(shown, sort_keys=False, default_flow_style=None), end="")

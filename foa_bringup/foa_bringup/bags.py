@@ -60,9 +60,10 @@ def _mcap_files(path: pathlib.Path):
 
 
 def locate_bag(path) -> pathlib.Path:
-    """The bag that `path` names: a bag folder or a .mcap/.db3 file as it is, or a `foa run`
-    folder's bag/ (so `foa info RUN` means `foa info RUN/bag`). BagReadError, saying what the
-    path is, for a missing path or a folder that holds no bag."""
+    """The bag that `path` names: a bag folder or a .mcap/.db3 file as it is, a `foa run`
+    folder's bag/ (so `foa info RUN` means `foa info RUN/bag`), or a `foa replay` output
+    folder's estimates/. BagReadError, saying what the path is, for a missing path or a folder
+    that holds no bag."""
     path = pathlib.Path(path)
     if not path.exists():
         raise BagReadError(f"bag {path}: no such file or folder")
@@ -72,10 +73,11 @@ def locate_bag(path) -> pathlib.Path:
 
     if path.is_file() or holds_bag(path):
         return path
-    if (path / "bag").is_dir() and holds_bag(path / "bag"):
-        return path / "bag"
+    for inner in ("bag", "estimates"):
+        if (path / inner).is_dir() and holds_bag(path / inner):
+            return path / inner
     raise BagReadError(f"{path} is a folder without a rosbag2 bag in it (no metadata.yaml, .mcap or .db3 "
-                       "file, and no foa run bag/ folder)")
+                       "file, no foa run bag/ folder and no foa replay estimates/ folder)")
 
 
 def read_messages(path, topics=None) -> Iterator[BagMessage]:
