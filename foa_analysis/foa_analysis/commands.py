@@ -49,7 +49,7 @@ def add_sweep(sub) -> None:
     swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
     swp.add_argument("--duration", type=float, help="sim time per run [s]")
     swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
-    swp.add_argument("--config", help="run config YAML")
+    swp.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml (as foa run --config)")
     swp.add_argument("--workers", type=int, default=1, help="local worker processes")
     swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")

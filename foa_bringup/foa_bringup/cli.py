@@ -605,7 +605,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, help="sim time [s]")
     run.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE",
                      help="override: run.KEY=VALUE or NODE.PARAM=VALUE (auv_sim, usv_sim, estimator, planner)")
-    run.add_argument("--config", help="run config YAML (default: foa_bringup/config/run.yaml)")
+    run.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml: the settings and "
+                                      "parameters it gives replace run.yaml's, the rest keep run.yaml's")
     run.add_argument("--out", help="run folder (default runs/CASE_MODE_seedS_TIME)")
     run.add_argument("--processes", action="store_true",
                      help="every node its own OS process (as ros2 run starts them) over DDS on loopback")

@@ -72,31 +72,45 @@ def default_config_path() -> pathlib.Path:
 
 
 def load(path=None) -> dict:
-    path = pathlib.Path(path or default_config_path())
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"--config {path}: cannot read it ({exc.strerror or exc})") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"--config {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("run") or {}, dict) \
-            or not isinstance(data.get("nodes") or {}, dict):
-        raise ConfigError(f"--config {path}: expected a mapping with 'run' and 'nodes' sections")
-    unknown = set(data) - {"run", "nodes"}
-    if unknown:
-        raise ConfigError(f"--config {path}: unknown sections {sorted(unknown)} (run, nodes)")
-    nodes = data.get("nodes") or {}
-    stray = set(nodes) - set(NODES)
-    if stray:
-        raise ConfigError(f"--config {path}: unknown nodes {sorted(stray)} (known: {', '.join(NODES)})")
-    if not all(isinstance(v or {}, dict) for v in nodes.values()):
-        raise ConfigError(f"--config {path}: each node section must be a mapping of parameters")
-    cfg = {"run": dict(data.get("run") or {}), "nodes": {n: dict(nodes.get(n) or {}) for n in NODES}}
+    """The run config: foa_bringup/config/run.yaml, with the file at `path` (if any) laid over
+    it: its run settings and node parameters replace run.yaml's, what it leaves out keeps
+    run.yaml's (a file of the two settings a study changes is a whole config; a run folder's
+    config.yaml, which lists everything, reproduces its run)."""
+    base = _read(default_config_path(), "run.yaml")
+    if path is None:
+        cfg = base
+    else:
+        over = _read(pathlib.Path(path), f"--config {path}")
+        cfg = {"run": {**base["run"], **over["run"]},
+               "nodes": {n: {**base["nodes"][n], **over["nodes"][n]} for n in NODES}}
     try:
         validate(cfg)
     except ConfigError as exc:
-        raise ConfigError(f"--config {path}: {exc}") from None
+        raise ConfigError(f"--config {path}: {exc}" if path is not None else f"run.yaml: {exc}") from None
     return cfg
+
+
+def _read(path: pathlib.Path, label: str) -> dict:
+    """A run config file's sections, shape-checked (not yet validated)."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{label}: cannot read it ({exc.strerror or exc})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{label}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("run") or {}, dict) \
+            or not isinstance(data.get("nodes") or {}, dict):
+        raise ConfigError(f"{label}: expected a mapping with 'run' and 'nodes' sections")
+    unknown = set(data) - {"run", "nodes"}
+    if unknown:
+        raise ConfigError(f"{label}: unknown sections {sorted(unknown)} (run, nodes)")
+    nodes = data.get("nodes") or {}
+    stray = set(nodes) - set(NODES)
+    if stray:
+        raise ConfigError(f"{label}: unknown nodes {sorted(stray)} (known: {', '.join(NODES)})")
+    if not all(isinstance(v or {}, dict) for v in nodes.values()):
+        raise ConfigError(f"{label}: each node section must be a mapping of parameters")
+    return {"run": dict(data.get("run") or {}), "nodes": {n: dict(nodes.get(n) or {}) for n in NODES}}
 
 
 def parse_value(text: str):
