@@ -113,6 +113,35 @@ def test_no_estimate_means_no_plan_until_one_arrives(rig):
     assert "no estimate" in rig.node.last_status.reason
 
 
+def test_fix_far_from_the_datum_is_refused_and_nothing_planned(ros_context):
+    """A planner left at its default datum (the simulation's, off Monterey) on a USV in the
+    North Sea: every fix refused and counted, no command; with the datum set it plans."""
+    import rclpy
+
+    node = PlannerNode(context=ros_context, parameter_overrides=[Parameter("particles", value=16),
+                                                                 Parameter("iterations", value=8)])
+    try:
+        fix = NavSatFix()
+        fix.status.status = NavSatStatus.STATUS_FIX
+        fix.latitude, fix.longitude, fix.altitude = 59.9, 10.7, 40.0
+        for k in range(3):
+            ns_to_time(round((3.0 + k) * 1e9), fix.header.stamp)
+            node._on_fix(fix)
+        assert node.counters["gps_fix_far_from_datum"] == 3 and node._fix is None
+        node.plan()
+        assert node.last_command is None and node.last_status is None
+    finally:
+        node.destroy_node()
+    near = PlannerNode(context=ros_context, parameter_overrides=[Parameter("datum", value=[59.9, 10.69, 0.0])])
+    try:
+        near._on_fix(fix)
+        assert near.counters["gps_fix_far_from_datum"] == 0 and near._fix is not None
+        assert 500.0 < near._fix[1][0] < 600.0      # 0.01 deg of longitude at 59.9 N: 558 m east
+    finally:
+        near.destroy_node()
+    assert rclpy.ok(context=ros_context)
+
+
 @pytest.mark.parametrize("name,value", [("mode", "zigzag"), ("horizon", -1), ("weights", [1.0, 0.1]),
                                         ("max_turn_rate", 0.0), ("particles", 1)])
 def test_bad_parameters_refused(ros_context, name, value):

@@ -89,7 +89,9 @@ PARAMS = (
           basis="a straight leg's minute; a turning AUV's prediction is not worth more"),
     Param("follow_catch_up_range", 200.0, "linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (where this is not beyond approach_range: within approach_release_range and half this) (1e7: never, the paper's followers)", "m", low=0.0, high=1e7, low_exclusive=True,
           basis="eq. 22's 1.15 x the AUV's speed leaves a follower ~0.1 m/s after the USV heading noise; without it LinearFollow ended 664 m behind over 2 h of case 1 (benchmarks/bench_long_run.py)"),
-    Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]", length=3),
+    Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]; must be the estimator's (the estimates are in its enu frame)", length=3),
+    Param("max_datum_distance", 100000.0, "GPS fixes farther than this (horizontally) from the datum are refused, logged and counted (gps_fix_far_from_datum), and nothing is planned from them: a datum left at its default (the simulation's, off Monterey) or unlike the estimator's", "m", low=1.0, high=1e7,
+          basis="the estimator's max_datum_distance: no mission is that far from its datum, a wrong datum is"),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["estimator", "usv_sim"], "lockstep participants whose outputs this node reads"),
     Param("estimate_topic", "/auv/estimate", "AUV estimate input"),
@@ -156,7 +158,7 @@ class PlannerNode(Node):
         self.last_command = None
         self.last_status = None
         self.counters = {"gps_rejected": 0, "estimate_nonfinite": 0, "gps_covariance_defaulted": 0,
-                         "estimate_turn_rate_nonfinite": 0}
+                         "estimate_turn_rate_nonfinite": 0, "gps_fix_far_from_datum": 0}
 
     # ---- inputs -------------------------------------------------------------------------
     def _on_fix(self, msg: NavSatFix):
@@ -164,6 +166,16 @@ class PlannerNode(Node):
         position, _ = usv_position_from_fix(msg, self.params["datum"], height, self.params["hydrophone_depth"])
         if position is None or not np.all(np.isfinite(position)):
             self.counters["gps_rejected"] += 1
+            return
+        distance = float(np.hypot(position[0], position[1]))
+        if distance > self.params["max_datum_distance"]:
+            # Steering a real USV by a frame hundreds of km off the estimator's would send it
+            # anywhere: no fix, no plan (the USV holds its course on its own command timeout).
+            self.counters["gps_fix_far_from_datum"] += 1
+            self.get_logger().error(
+                f"GPS fix {distance / 1000:.0f} km from the datum {list(self.params['datum'])}: refused, nothing "
+                "planned; set the planner's datum parameter to the estimator's (near the operating area)",
+                throttle_duration_sec=10.0)
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
         # The estimator's rule (conversions.usv_fix_covariance): a fix without a usable covariance
