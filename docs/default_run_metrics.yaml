@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087867131
-  rmse_position: 2.8494655895953342
-  rmse_velocity: 0.09859738217069554
-  final_position_error: 0.848604168795637
-  mean_nees6: 2.634957280302402
-  mean_nees3: 1.8476367800522129
+  rmse_position: 2.9061527818146202
+  rmse_velocity: 0.0989537228336759
+  final_position_error: 0.6798009574978969
+  mean_nees6: 2.718504563412669
+  mean_nees3: 1.9247020371852306
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.4414842594786696
-  usv_matr: 0.10875636557614736
+  usv_mas: 2.4806824688294937
+  usv_matr: 0.10987248044806598
   auv_mas: 1.9995357598460441
   auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1575.1741043798497
-  sse_velocity: 1.8859600915573531
+  sse_position: 1638.4704543022776
+  sse_velocity: 1.8996168169529266
 steps: 201
 sim_time: 600.0
-wall_time: 12.734555167000508
-real_time_factor: 47.11589781752257
+wall_time: 9.595419850000326
+real_time_factor: 62.52983291814788
 interrupted: false
 recording:
   recorded:
@@ -49,12 +49,12 @@ node_counters:
     pings_lost: 0
     pings_without_auv_truth: 0
   estimator:
-    batch_check: 5
-    batch_check_skipped_manoeuvre: 11
+    batch_check: 7
+    batch_check_skipped_manoeuvre: 9
+    batch_check_track_is_a_mode: 1
     depth_gated_outlier: 0
     init_batch_done: 1
     init_batch_not_gaussian: 2
-    init_fit_refused: 1
     init_trimmed_foa: 0
     initialised: 1
   planner:
