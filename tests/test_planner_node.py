@@ -137,6 +137,11 @@ def test_fix_far_from_the_datum_is_refused_and_nothing_planned(ros_context):
         near._on_fix(fix)
         assert near.counters["gps_fix_far_from_datum"] == 0 and near._fix is not None
         assert 500.0 < near._fix[1][0] < 600.0      # 0.01 deg of longitude at 59.9 N: 558 m east
+        # A far fix after good ones drops the last good fix: nothing is planned from where the
+        # USV was before.
+        fix.latitude = 62.0
+        near._on_fix(fix)
+        assert near.counters["gps_fix_far_from_datum"] == 1 and near._fix is None
     finally:
         near.destroy_node()
     assert rclpy.ok(context=ros_context)

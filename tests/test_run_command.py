@@ -267,3 +267,19 @@ def test_replaying_the_run_bag_reproduces_its_estimates(runs, tmp_path):
         assert scored[key] == pytest.approx(from_run[key], rel=1e-9), key
     bare = _foa("metrics", str(tmp_path / "replay"))
     assert bare.returncode == 2 and "--truth" in bare.stderr, bare.stderr
+    # A replay records the seed of the bag it replayed: a truth of another seed is refused.
+    meta = tmp_path / "replay" / "estimates" / "metadata.yaml"
+    assert "replayed_seed: '4'" in meta.read_text()
+    meta.write_text(meta.read_text().replace("replayed_seed: '4'", "replayed_seed: '5'"))
+    other = _foa("metrics", str(tmp_path / "replay"), "--truth", str(run))
+    assert other.returncode == 2 and "seed 5" in other.stderr and "seed 4" in other.stderr, other.stderr
+
+
+def test_metrics_take_the_run_configs_divergence_limit():
+    from foa_analysis.commands import run_divergence_limit
+
+    from foa_bringup import runconfig
+
+    cfg = runconfig.apply_overrides(runconfig.load(), ["run.divergence_error=2.5"])
+    assert run_divergence_limit({"foa_run_config": runconfig.to_yaml(cfg)}) == 2.5
+    assert run_divergence_limit({}) == 50.0 and run_divergence_limit({"foa_run_config": "not: [yaml"}) == 50.0

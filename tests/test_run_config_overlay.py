@@ -30,9 +30,25 @@ def test_a_partial_config_keeps_run_yaml_for_what_it_leaves_out(tmp_path):
 
 
 def test_a_full_config_is_itself(tmp_path):
-    """A run folder's config.yaml lists everything: laid over run.yaml it is unchanged."""
+    """A config that lists everything, laid over run.yaml, is unchanged."""
     full = runconfig.apply_overrides(runconfig.load(), ["run.seed=7", "auv_sim.start_depth=150"])
     assert runconfig.load(_write(tmp_path, full, "full.yaml")) == full
+
+
+def test_a_run_folders_config_yaml_reproduces_its_config(tmp_path):
+    """A run folder's config.yaml (the resolved config under `config:`, beside the node
+    parameters and the graph derived from it), as foa run writes it."""
+    from foa_bringup.runner import write_run_config
+
+    full = runconfig.apply_overrides(runconfig.load(), ["run.seed=7", "run.case=case2", "estimator.motion_model=cv"])
+    path = write_run_config(tmp_path, full, processes=False)
+    assert runconfig.load(path) == full
+
+
+def test_an_empty_file_is_run_yaml(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("# nothing changed\n")
+    assert runconfig.load(path) == runconfig.load()
 
 
 @pytest.mark.parametrize("data, message", [

@@ -136,3 +136,21 @@ def test_resuming_with_other_settings_is_refused(tmp_path):
             sweep.run_sweep(other, out, progress=False)
     more = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight", "linear_follow"], duration=9)
     assert sweep.run_sweep(more, out, progress=False).skipped == 1
+
+
+def test_resuming_with_an_edited_config_file_is_refused(tmp_path):
+    """The config file counts by its resolved contents, not its path: edited, it is another
+    config (refused); the same contents under another path resume."""
+    out = tmp_path / "S"
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("nodes:\n  estimator:\n    motion_model: cv\n")
+    plan = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9, config=str(cfg))
+    assert sweep.run_sweep(plan, out, progress=False).done == 1
+    copy = tmp_path / "elsewhere.yaml"
+    copy.write_text(cfg.read_text())
+    same = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9, config=str(copy))
+    assert sweep.run_sweep(same, out, progress=False).skipped == 1
+    cfg.write_text("nodes:\n  estimator:\n    motion_model: imm\n")
+    edited = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9, config=str(cfg))
+    with pytest.raises(sweep.SweepConflict, match="made with other settings"):
+        sweep.run_sweep(edited, out, progress=False)

@@ -22,8 +22,11 @@ def add_metrics(sub) -> None:
                      help="score the estimates of `bag` against the ground truth (and the USV's commands) of this "
                           "bag instead, e.g. `foa metrics REPLAY_OUT --truth RUN`: a replay of a run's bag, with "
                           "other estimator parameters, against the run's truth (both in the run's enu frame: keep "
-                          "the datum the bag carries)")
-    met.add_argument("--final-error-limit", type=float, default=50.0, help="divergence limit on the final error [m]")
+                          "the datum the bag carries). Refused where the seeds differ (a replay records the seed "
+                          "of the bag it replayed) or an estimate lies outside the truth's time span")
+    met.add_argument("--final-error-limit", type=float, default=None,
+                     help="divergence limit on the final error [m] (default: the run config's divergence_error, "
+                          "as in its metrics.yaml; 50 for a bag without one)")
     met.add_argument("--json", action="store_true", help="print JSON")
     met.set_defaults(func=cmd_metrics)
 
@@ -49,7 +52,9 @@ def add_sweep(sub) -> None:
     swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
     swp.add_argument("--duration", type=float, help="sim time per run [s]")
     swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
-    swp.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml (as foa run --config)")
+    swp.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml (as foa run --config); "
+                                      "each run's duration, seed, case, mode and method are the sweep's (sweep.yaml, "
+                                      "--duration, seeds 0..E-1), whatever the file says")
     swp.add_argument("--workers", type=int, default=1, help="local worker processes")
     swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
@@ -68,25 +73,43 @@ def add_report(sub) -> None:
     rpt.set_defaults(func=cmd_report)
 
 
+def run_divergence_limit(custom_data: dict, default: float = 50.0) -> float:
+    """The final-error limit of model.md's divergence test for a bag: its run config's
+    run.divergence_error (what its metrics.yaml used), else `default`."""
+    import yaml
+
+    try:
+        limit = float(yaml.safe_load(custom_data["foa_run_config"])["run"]["divergence_error"])
+    except (KeyError, TypeError, ValueError, AttributeError, yaml.YAMLError):
+        return default
+    return limit if limit > 0 and limit < float("inf") else default
+
+
 def cmd_metrics(args) -> int:
     import json
 
+    import numpy as np
     import yaml
 
     from foa_analysis import metrics, tables
     from foa_bringup.bags import BagReadError, bag_custom_data, locate_bag
 
     limit = args.final_error_limit
-    if not (limit > 0 and limit < float("inf")):
+    if limit is not None and not (limit > 0 and limit < float("inf")):
         raise BadInput(f"--final-error-limit {limit}: must be a positive finite distance [m]")
     try:
         bag = locate_bag(args.bag)
-        run_tables = tables.from_bag(bag)
         truth_bag = locate_bag(args.truth) if args.truth else bag
+    except BagReadError as exc:
+        print(f"foa metrics: {exc}", file=sys.stderr)
+        return 2
+    try:
+        run_tables = tables.from_bag(bag)
         truth_tables = tables.from_bag(truth_bag) if args.truth else run_tables
     except BagReadError as exc:
         print(f"foa metrics: {exc} (foa repair makes a readable copy of what is intact)", file=sys.stderr)
         return 2
+    custom, truth_custom = bag_custom_data(bag), bag_custom_data(truth_bag)
     if not len(truth_tables.auv_truth.t):
         hint = "" if args.truth else " (a replay's output: give the bag it replayed with --truth)"
         print(f"foa metrics: {truth_bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with{hint}",
@@ -97,23 +120,34 @@ def cmd_metrics(args) -> int:
         if not len(est.t):
             print(f"foa metrics: {bag} has no estimates (/auv/estimate) to score", file=sys.stderr)
             return 2
-        if est.t[-1] < truth.t[0] or est.t[0] > truth.t[-1]:
-            print(f"foa metrics: the estimates of {bag} (stamps {est.t[0]:.1f}-{est.t[-1]:.1f} s) do not overlap "
-                  f"the ground truth of {truth_bag} ({truth.t[0]:.1f}-{truth.t[-1]:.1f} s): not a replay of it",
-                  file=sys.stderr)
+        replayed_seed, truth_seed = custom.get("replayed_seed", custom.get("seed")), truth_custom.get("seed")
+        if replayed_seed is not None and truth_seed is not None and str(replayed_seed) != str(truth_seed):
+            print(f"foa metrics: the estimates of {bag} come from a run of seed {replayed_seed}, the ground truth of "
+                  f"{truth_bag} from seed {truth_seed}: not the truth of these estimates", file=sys.stderr)
+            return 2
+        # Every estimate within the truth's span (one truth interval of slack at the ends): past
+        # the last truth sample the truth would be extrapolated, not known.
+        slack = float(np.max(np.diff(truth.t))) if len(truth.t) > 1 else 0.0
+        outside = int(np.sum((est.t < truth.t[0] - slack) | (est.t > truth.t[-1] + slack)))
+        if outside:
+            print(f"foa metrics: {outside} of the {len(est.t)} estimates of {bag} (stamps {est.t[0]:.1f}-"
+                  f"{est.t[-1]:.1f} s) lie outside the ground truth of {truth_bag} ({truth.t[0]:.1f}-"
+                  f"{truth.t[-1]:.1f} s): not (all of) the run they replay", file=sys.stderr)
             return 2
         run_tables = replace(run_tables, auv_truth=truth, usv_truth=truth_tables.usv_truth,
-                             commands=truth_tables.commands if not len(run_tables.commands.t) else run_tables.commands)
+                             commands=truth_tables.commands)
+    if limit is None:
+        limit = run_divergence_limit(truth_custom)
     result = metrics.run_metrics(run_tables, limit)
+    # The metrics of a run's metrics.yaml `metrics:` entry, without the per-run sums of squares
+    # that the sweep pools (--json: with them), and with the run's seed.
+    shown = result.as_dict() if args.json else {k: v for k, v in result.as_dict().items() if not k.startswith("sse_")}
+    seed = truth_custom.get("seed")
+    if seed is not None:
+        shown["seed"] = int(seed) if str(seed).isdigit() else seed
     if args.json:
-        print(json.dumps(result.as_dict(), indent=2))
+        print(json.dumps(shown, indent=2))
     else:
-        # The YAML of a run's metrics.yaml `metrics:` entry, without the per-run sums of squares
-        # that the sweep pools (and with the bag's seed).
-        shown = {key: value for key, value in result.as_dict().items() if not key.startswith("sse_")}
-        seed = bag_custom_data(bag).get("seed", bag_custom_data(truth_bag).get("seed"))
-        if seed is not None:
-            shown["seed"] = int(seed) if str(seed).isdigit() else seed
         print(yaml.safe_dump(shown, sort_keys=False, default_flow_style=None), end="")
     return 0
 

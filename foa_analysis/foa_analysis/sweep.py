@@ -196,13 +196,25 @@ class SweepConflict(ValueError):
     """A sweep folder holds runs of a cell made with other settings than the plan's."""
 
 
+def _config_digest(path) -> str:
+    """sha256 of the resolved run config at `path` (run.yaml with the file laid over it): what
+    its runs are made from, whatever the file is called or wherever it lies."""
+    import hashlib
+
+    return hashlib.sha256(runconfig.to_yaml(runconfig.load(path)).encode()).hexdigest()[:16]
+
+
 def _cell_settings(tasks) -> dict:
-    """{"study:cell": [the cell's overrides..., "config=PATH"]}: what a cell's runs are a function of
-    besides their seed (the duration, T0, N and node settings are among the overrides)."""
-    settings = {}
+    """{"study:cell": [the cell's overrides..., "config=sha256:DIGEST"]}: what a cell's runs are a
+    function of besides their seed (the duration, T0, N and node settings are among the
+    overrides; the config file by its resolved contents, not its path: an edited file is
+    another config, the same file under another path the same one)."""
+    settings, digests = {}, {}
     for t in tasks:
+        if t.config_path not in digests:
+            digests[t.config_path] = _config_digest(t.config_path)
         settings.setdefault(f"{t.study}:{t.cell}", [*(str(o) for o in t.overrides if not str(o).startswith("run.seed=")),
-                                                    f"config={t.config_path}"])
+                                                    f"config=sha256:{digests[t.config_path]}"])
     return settings
 
 

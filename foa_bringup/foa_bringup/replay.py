@@ -161,6 +161,21 @@ def _check_guard(guard):
         raise ReplayStranger(f"{stranger} (DDS domain {guard.domain_id}); replay stopped")
 
 
+def replay_provenance(bag) -> dict:
+    """What a replay's estimates bag records of the bag it replayed: its path, and its seed
+    where it is a `foa run` bag."""
+    from foa_bringup.bags import bag_custom_data
+
+    try:
+        seed = bag_custom_data(bag).get("seed")
+    except Exception:          # an unreadable bag's metadata: the path alone
+        seed = None
+    out = {"replayed_bag": str(pathlib.Path(bag).resolve())}
+    if seed is not None:
+        out["replayed_seed"] = str(seed)
+    return out
+
+
 def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=None,
            parameters=None, live=None) -> ReplayResult:
     """Replay `bag` into a fresh estimator_node; write out_dir/estimates (MCAP bag) and
@@ -230,7 +245,8 @@ def replay(bag, out_dir, ros_args=(), progress=True, timeout_s=60.0, domain_id=N
         stranger = guard.preflight(executor)
         if stranger:
             raise ReplayStranger(f"{stranger} (DDS domain {domain_id}); nothing was replayed")
-        writer = BagWriter(bag_out)
+        # Provenance: `foa metrics OUT --truth BAG` checks the truth bag is the one replayed.
+        writer = BagWriter(bag_out, custom_data=replay_provenance(bag))
         messages = []
         try:
             for msg in read_messages(bag, topics=set(inputs)):

@@ -38,6 +38,10 @@ TIMING = ("ping_interval", "step_period", "start_time")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*$")
 
 
+# The sections of a run folder's config.yaml (foa_bringup.runner), of which `config` is the run config.
+RUN_FOLDER_SECTIONS = {"config", "node_parameters", "graph"}
+
+
 class ConfigError(ValueError):
     pass
 
@@ -98,9 +102,16 @@ def _read(path: pathlib.Path, label: str) -> dict:
         raise ConfigError(f"{label}: cannot read it ({exc.strerror or exc})") from None
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{label}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if data is None:            # an empty file (or comments only): nothing laid over run.yaml
+        data = {}
+    if isinstance(data, dict) and isinstance(data.get("config"), dict) and set(data) <= RUN_FOLDER_SECTIONS:
+        # A run folder's config.yaml: the resolved config under `config:`, beside what was
+        # derived from it (each node's parameters, the graph), which the run derives again.
+        data = data["config"]
     if not isinstance(data, dict) or not isinstance(data.get("run") or {}, dict) \
             or not isinstance(data.get("nodes") or {}, dict):
-        raise ConfigError(f"{label}: expected a mapping with 'run' and 'nodes' sections")
+        raise ConfigError(f"{label}: expected a mapping with 'run' and/or 'nodes' sections (or a run folder's "
+                          "config.yaml)")
     unknown = set(data) - {"run", "nodes"}
     if unknown:
         raise ConfigError(f"{label}: unknown sections {sorted(unknown)} (run, nodes)")

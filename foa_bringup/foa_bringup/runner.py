@@ -47,6 +47,16 @@ class _PlainDumper(yaml.SafeDumper):
         return True
 
 
+def write_run_config(out_dir, cfg: dict, processes: bool) -> pathlib.Path:
+    """out_dir/config.yaml: the resolved run config (under `config:`; `foa run --config` takes
+    the file as it is), every node's parameters and the graph."""
+    path = pathlib.Path(out_dir) / "config.yaml"
+    path.write_text(yaml.dump({"config": cfg, "node_parameters": runconfig.node_parameters(cfg),
+                               "graph": "processes" if processes else "in-process"},
+                              Dumper=_PlainDumper, sort_keys=False))
+    return path
+
+
 def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, domain_id=None,
             chunk_size: int = 256 * 1024, live=None) -> RunSummary:
     """live: a foa_bringup.live_view.LiveView shown every recorded message (it only observes:
@@ -62,9 +72,7 @@ def execute(cfg: dict, out_dir, processes=False, progress=True, figures=True, do
     config_text = runconfig.to_yaml(cfg)
     # Written before tick 0, so that a killed run leaves its config, seed and settings behind
     # (the bag's MCAP metadata record, written first in the file, carries them too).
-    (out_dir / "config.yaml").write_text(yaml.dump(
-        {"config": cfg, "node_parameters": runconfig.node_parameters(cfg),
-         "graph": "processes" if processes else "in-process"}, Dumper=_PlainDumper, sort_keys=False))
+    write_run_config(out_dir, cfg, processes)
     writer = BagWriter(out_dir / "bag", chunk_size=chunk_size,
                        custom_data={"foa_run_config": config_text, "seed": cfg["run"]["seed"]})
     try:

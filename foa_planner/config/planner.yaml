@@ -73,8 +73,7 @@ planner:
     # (benchmarks/bench_long_run.py)
     follow_catch_up_range: 200.0  # linear_follow, sin_follow_*: farther than this from the AUV, close at the approach speed (as the optimized approach) until within approach_range (where this is not beyond approach_range: within approach_release_range and half this) (1e7: never, the paper's followers) [m] (> 0, <= 10000000)
     datum: [36.8, -121.9, 0.0]  # geodetic origin of the enu frame [lat deg, lon deg, alt m]; must be the estimator's (the estimates are in its enu frame)
-    # basis: the estimator's max_datum_distance: no mission is that far from its datum, a wrong
-    # datum is
+    # basis: the estimator's max_datum_distance: a fix that far from the datum means a wrong datum
     max_datum_distance: 100000.0  # GPS fixes farther than this (horizontally) from the datum are refused, logged and counted (gps_fix_far_from_datum), and nothing is planned from them: a datum left at its default (the simulation's, off Monterey) or unlike the estimator's [m] (>= 1, <= 10000000)
     lockstep: false  # take part in the simulation's lockstep handshake
     lockstep_upstream: ["estimator", "usv_sim"]  # lockstep participants whose outputs this node reads

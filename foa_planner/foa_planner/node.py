@@ -91,7 +91,7 @@ PARAMS = (
           basis="eq. 22's 1.15 x the AUV's speed leaves a follower ~0.1 m/s after the USV heading noise; without it LinearFollow ended 664 m behind over 2 h of case 1 (benchmarks/bench_long_run.py)"),
     Param("datum", [36.80, -121.90, 0.0], "geodetic origin of the enu frame [lat deg, lon deg, alt m]; must be the estimator's (the estimates are in its enu frame)", length=3),
     Param("max_datum_distance", 100000.0, "GPS fixes farther than this (horizontally) from the datum are refused, logged and counted (gps_fix_far_from_datum), and nothing is planned from them: a datum left at its default (the simulation's, off Monterey) or unlike the estimator's", "m", low=1.0, high=1e7,
-          basis="the estimator's max_datum_distance: no mission is that far from its datum, a wrong datum is"),
+          basis="the estimator's max_datum_distance: a fix that far from the datum means a wrong datum"),
     Param("lockstep", False, "take part in the simulation's lockstep handshake"),
     Param("lockstep_upstream", ["estimator", "usv_sim"], "lockstep participants whose outputs this node reads"),
     Param("estimate_topic", "/auv/estimate", "AUV estimate input"),
@@ -171,11 +171,14 @@ class PlannerNode(Node):
         if distance > self.params["max_datum_distance"]:
             # Steering a real USV by a frame hundreds of km off the estimator's would send it
             # anywhere: no fix, no plan (the USV holds its course on its own command timeout).
+            # The last good fix is dropped too: planning on from it would steer a USV that has
+            # moved on from a position it no longer has.
             self.counters["gps_fix_far_from_datum"] += 1
+            self._fix = None
             self.get_logger().error(
-                f"GPS fix {distance / 1000:.0f} km from the datum {list(self.params['datum'])}: refused, nothing "
-                "planned; set the planner's datum parameter to the estimator's (near the operating area)",
-                throttle_duration_sec=10.0)
+                f"GPS fix {distance / 1000:.1f} km from the datum {list(self.params['datum'])} (max_datum_distance "
+                f"{self.params['max_datum_distance'] / 1000:g} km): refused, nothing planned; set the planner's "
+                "datum parameter to the estimator's, near the operating area", throttle_duration_sec=10.0)
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
         # The estimator's rule (conversions.usv_fix_covariance): a fix without a usable covariance
