@@ -141,7 +141,7 @@ def test_fix_far_from_the_datum_is_refused_and_nothing_planned(ros_context):
         # USV was before.
         fix.latitude = 62.0
         near._on_fix(fix)
-        assert near.counters["gps_fix_far_from_datum"] == 1 and near._fix is None
+        assert near.counters["gps_fix_far_from_datum"] == 1 and near._fix is None and near._past_p == []
     finally:
         near.destroy_node()
     assert rclpy.ok(context=ros_context)

@@ -273,6 +273,12 @@ def test_replaying_the_run_bag_reproduces_its_estimates(runs, tmp_path):
     meta.write_text(meta.read_text().replace("replayed_seed: '4'", "replayed_seed: '5'"))
     other = _foa("metrics", str(tmp_path / "replay"), "--truth", str(run))
     assert other.returncode == 2 and "seed 5" in other.stderr and "seed 4" in other.stderr, other.stderr
+    # ... and one of another config (case, mode, settings) of the same seed.
+    text = meta.read_text().replace("replayed_seed: '5'", "replayed_seed: '4'")
+    digest = re.search(r"replayed_config: '?([0-9a-f]{16})", text).group(1)
+    meta.write_text(text.replace(digest, "f" * 16))
+    other = _foa("metrics", str(tmp_path / "replay"), "--truth", str(run))
+    assert other.returncode == 2 and "another config" in other.stderr, other.stderr
 
 
 def test_metrics_take_the_run_configs_divergence_limit():

@@ -150,6 +150,24 @@ def test_resuming_with_an_edited_config_file_is_refused(tmp_path):
     copy.write_text(cfg.read_text())
     same = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9, config=str(copy))
     assert sweep.run_sweep(same, out, progress=False).skipped == 1
+    reordered = tmp_path / "reordered.yaml"
+    reordered.write_text("nodes:\n  planner:\n    iterations: 10\n    particles: 20\n")
+    cfg.write_text("nodes:\n  planner:\n    particles: 20\n    iterations: 10\n")
+    two = sweep.build_plan("trajectories", runs=1, cases=["case2"], modes=["straight"], duration=9, config=str(cfg))
+    assert sweep.run_sweep(two, out, progress=False).done == 1
+    again = sweep.build_plan("trajectories", runs=1, cases=["case2"], modes=["straight"], duration=9,
+                             config=str(reordered))
+    assert sweep.run_sweep(again, out, progress=False).skipped == 1      # the same config, other key order
+    # A folder swept before the digest (config=PATH in plan.yaml) resumes when PATH still
+    # resolves to the same config.
+    plan = out / "plan.yaml"
+    import yaml
+    data = yaml.safe_load(plan.read_text())
+    data["settings"] = {cell: [*entry[:-1], f"config={cfg}"] if "case2" in cell else entry
+                        for cell, entry in data["settings"].items()}
+    assert any("case1" in cell for cell in data["settings"])     # the earlier cell's settings kept
+    plan.write_text(yaml.safe_dump(data, sort_keys=False))
+    assert sweep.run_sweep(two, out, progress=False).skipped == 1
     cfg.write_text("nodes:\n  estimator:\n    motion_model: imm\n")
     edited = sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9, config=str(cfg))
     with pytest.raises(sweep.SweepConflict, match="made with other settings"):

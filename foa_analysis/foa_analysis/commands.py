@@ -22,8 +22,8 @@ def add_metrics(sub) -> None:
                      help="score the estimates of `bag` against the ground truth (and the USV's commands) of this "
                           "bag instead, e.g. `foa metrics REPLAY_OUT --truth RUN`: a replay of a run's bag, with "
                           "other estimator parameters, against the run's truth (both in the run's enu frame: keep "
-                          "the datum the bag carries). Refused where the seeds differ (a replay records the seed "
-                          "of the bag it replayed) or an estimate lies outside the truth's time span")
+                          "the datum the bag carries). Refused where the seeds or run configs differ (a replay records "
+                          "those of the bag it replayed) or an estimate lies outside the truth's time span")
     met.add_argument("--final-error-limit", type=float, default=None,
                      help="divergence limit on the final error [m] (default: the run config's divergence_error, "
                           "as in its metrics.yaml; 50 for a bag without one)")
@@ -92,7 +92,7 @@ def cmd_metrics(args) -> int:
     import yaml
 
     from foa_analysis import metrics, tables
-    from foa_bringup.bags import BagReadError, bag_custom_data, locate_bag
+    from foa_bringup.bags import BagReadError, bag_custom_data, locate_bag, run_config_digest
 
     limit = args.final_error_limit
     if limit is not None and not (limit > 0 and limit < float("inf")):
@@ -124,6 +124,13 @@ def cmd_metrics(args) -> int:
         if replayed_seed is not None and truth_seed is not None and str(replayed_seed) != str(truth_seed):
             print(f"foa metrics: the estimates of {bag} come from a run of seed {replayed_seed}, the ground truth of "
                   f"{truth_bag} from seed {truth_seed}: not the truth of these estimates", file=sys.stderr)
+            return 2
+        source_config, truth_config = custom.get("replayed_config") or run_config_digest(custom), \
+            run_config_digest(truth_custom)
+        if source_config and truth_config and source_config != truth_config:
+            print(f"foa metrics: the estimates of {bag} come from a run of another config than {truth_bag}'s (case, "
+                  "mode or settings; run config digests "
+                  f"{source_config} and {truth_config}): not the truth of these estimates", file=sys.stderr)
             return 2
         # Every estimate within the truth's span (one truth interval of slack at the ends): past
         # the last truth sample the truth would be extrapolated, not known.

@@ -196,36 +196,56 @@ class SweepConflict(ValueError):
     """A sweep folder holds runs of a cell made with other settings than the plan's."""
 
 
-def _config_digest(path) -> str:
-    """sha256 of the resolved run config at `path` (run.yaml with the file laid over it): what
-    its runs are made from, whatever the file is called or wherever it lies."""
+def _cell_digest(config_path, overrides) -> str:
+    """sha256 of a cell's resolved run config without its seed (run.yaml, the --config file laid
+    over it, the cell's overrides), keys sorted: what its runs are made from, whatever the file
+    is called, wherever it lies and in whatever order it lists them."""
     import hashlib
 
-    return hashlib.sha256(runconfig.to_yaml(runconfig.load(path)).encode()).hexdigest()[:16]
+    cfg = runconfig.apply_overrides(runconfig.load(config_path), [o for o in overrides if not o.startswith("run.seed=")])
+    cfg["run"].pop("seed", None)
+    return hashlib.sha256(yaml.safe_dump(cfg, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _cell_settings(tasks) -> dict:
     """{"study:cell": [the cell's overrides..., "config=sha256:DIGEST"]}: what a cell's runs are a
     function of besides their seed (the duration, T0, N and node settings are among the
-    overrides; the config file by its resolved contents, not its path: an edited file is
-    another config, the same file under another path the same one)."""
-    settings, digests = {}, {}
+    overrides; DIGEST, _cell_digest, is of the whole resolved config: an edited --config file
+    is another config, the same contents under another path the same one)."""
+    settings = {}
     for t in tasks:
-        if t.config_path not in digests:
-            digests[t.config_path] = _config_digest(t.config_path)
-        settings.setdefault(f"{t.study}:{t.cell}", [*(str(o) for o in t.overrides if not str(o).startswith("run.seed=")),
-                                                    f"config=sha256:{digests[t.config_path]}"])
+        key = f"{t.study}:{t.cell}"
+        if key not in settings:
+            overrides = [str(o) for o in t.overrides if not str(o).startswith("run.seed=")]
+            settings[key] = [*overrides, f"config=sha256:{_cell_digest(t.config_path, overrides)}"]
     return settings
+
+
+def _current(entry):
+    """An earlier plan.yaml's settings entry in the current form: a folder swept before the
+    digest recorded its config as config=PATH; that reads as PATH's config now (as it was
+    compared then), so a study folder of an earlier version still resumes."""
+    if not entry or not str(entry[-1]).startswith("config=") or str(entry[-1]).startswith("config=sha256:"):
+        return entry
+    path = pathlib.Path(str(entry[-1])[len("config="):])
+    if not path.exists():
+        return entry
+    try:
+        return [*entry[:-1], f"config=sha256:{_cell_digest(path, [str(o) for o in entry[:-1]])}"]
+    except runconfig.ConfigError:
+        return entry
 
 
 def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, domain_id=None) -> SweepResult:
     out = pathlib.Path(out)
     settings = _cell_settings(tasks)
     plan_path = out / "plan.yaml"
+    kept = {}
     if plan_path.exists():
         # A resumed sweep takes the runs already there: only if they were made as it would make them
         # (a resume with another --duration or -p once reported the old runs as the new ones).
-        earlier = (yaml.safe_load(plan_path.read_text()) or {}).get("settings") or {}
+        kept = (yaml.safe_load(plan_path.read_text()) or {}).get("settings") or {}
+        earlier = {cell: _current(entry) for cell, entry in kept.items() if cell in settings}
         clash = sorted(cell for cell in settings if cell in earlier and earlier[cell] != settings[cell])
         if clash:
             cell = clash[0]
@@ -234,7 +254,8 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, 
                                 "or remove the folder to start again")
     (out / "traces").mkdir(parents=True, exist_ok=True)
     plan_path.write_text(yaml.safe_dump(
-        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks}), "settings": settings},
+        # (the settings of cells swept before and not now are kept: a later resume of them is checked too)
+        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks}), "settings": {**kept, **settings}},
         sort_keys=False))
     rows = {(r["study"], r["cell"], int(r["seed"])): r for r in read_rows(out / "runs.csv")}
     todo = [t for t in tasks if t.key not in rows]

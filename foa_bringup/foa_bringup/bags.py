@@ -481,6 +481,23 @@ def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, 
     (pathlib.Path(path) / "metadata.yaml").write_text(text)
 
 
+def run_config_digest(custom_data: dict):
+    """sha256 (16 hex digits) of the run config a bag's custom data carries (foa_run_config, read
+    as YAML and written with sorted keys: copies that reformat it keep it), None without one."""
+    import hashlib
+
+    import yaml
+
+    text = custom_data.get("foa_run_config")
+    if not text:
+        return None
+    try:
+        canonical = yaml.safe_dump(yaml.safe_load(text), sort_keys=True)
+    except yaml.YAMLError:
+        canonical = str(text)
+    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+
 def bag_custom_data(path) -> dict:
     """The custom data (run config, seed) of a bag: a bag folder's metadata.yaml, else the
     'foa_run' metadata record of its MCAP file (written first in the file, so a killed

@@ -557,7 +557,11 @@ def cmd_info(args) -> int:
     if damage:
         print(f"Damaged:           {damage}")
     custom = bag_custom_data(path)
-    print(f"Seed:              {custom.get('seed', '(none: not a foa run bag)')}")
+    if custom.get("replayed_bag"):
+        seed = f" (seed {custom['replayed_seed']})" if custom.get("replayed_seed") else ""
+        print(f"Replay of:         {custom['replayed_bag']}{seed}")
+    else:
+        print(f"Seed:              {custom.get('seed', '(none: not a foa run bag)')}")
     if custom.get("foa_run_config"):
         print("Run config:")
         for line in str(custom["foa_run_config"]).rstrip().splitlines():

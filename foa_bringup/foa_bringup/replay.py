@@ -162,17 +162,20 @@ def _check_guard(guard):
 
 
 def replay_provenance(bag) -> dict:
-    """What a replay's estimates bag records of the bag it replayed: its path, and its seed
-    where it is a `foa run` bag."""
-    from foa_bringup.bags import bag_custom_data
+    """What a replay's estimates bag records of the bag it replayed: its path, and, where it is
+    a `foa run` bag, its seed and the digest of its run config (bags.run_config_digest)."""
+    from foa_bringup.bags import bag_custom_data, run_config_digest
 
     try:
-        seed = bag_custom_data(bag).get("seed")
+        custom = bag_custom_data(bag)
     except Exception:          # an unreadable bag's metadata: the path alone
-        seed = None
+        custom = {}
     out = {"replayed_bag": str(pathlib.Path(bag).resolve())}
-    if seed is not None:
-        out["replayed_seed"] = str(seed)
+    if custom.get("seed") is not None:
+        out["replayed_seed"] = str(custom["seed"])
+    digest = run_config_digest(custom)
+    if digest:
+        out["replayed_config"] = digest
     return out
 
 

@@ -175,9 +175,10 @@ class PlannerNode(Node):
             # moved on from a position it no longer has.
             self.counters["gps_fix_far_from_datum"] += 1
             self._fix = None
+            self._past_p, self._past_v = [], []     # (nor from the steps before the gap)
             self.get_logger().error(
-                f"GPS fix {distance / 1000:.1f} km from the datum {list(self.params['datum'])} (max_datum_distance "
-                f"{self.params['max_datum_distance'] / 1000:g} km): refused, nothing planned; set the planner's "
+                f"GPS fix {distance:.0f} m from the datum {list(self.params['datum'])} (max_datum_distance "
+                f"{self.params['max_datum_distance']:.0f} m): refused, nothing planned; set the planner's "
                 "datum parameter to the estimator's, near the operating area", throttle_duration_sec=10.0)
             return
         self._fix = (time_to_ns(msg.header.stamp) * 1e-9, position)
