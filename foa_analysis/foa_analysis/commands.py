@@ -109,7 +109,8 @@ def cmd_metrics(args) -> int:
     except BagReadError as exc:
         print(f"foa metrics: {exc} (foa repair makes a readable copy of what is intact)", file=sys.stderr)
         return 2
-    custom, truth_custom = bag_custom_data(bag), bag_custom_data(truth_bag)
+    custom = bag_custom_data(bag)
+    truth_custom = bag_custom_data(truth_bag) if args.truth else custom
     if not len(truth_tables.auv_truth.t):
         hint = "" if args.truth else " (a replay's output: give the bag it replayed with --truth)"
         print(f"foa metrics: {truth_bag} has no ground truth (/sim/auv/ground_truth): nothing to compare with{hint}",

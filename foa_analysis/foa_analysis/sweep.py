@@ -196,15 +196,14 @@ class SweepConflict(ValueError):
     """A sweep folder holds runs of a cell made with other settings than the plan's."""
 
 
-def _cell_digest(config_path, overrides) -> str:
-    """sha256 of a cell's resolved run config without its seed (run.yaml, the --config file laid
-    over it, the cell's overrides), keys sorted: what its runs are made from, whatever the file
-    is called, wherever it lies and in whatever order it lists them."""
-    import hashlib
-
-    cfg = runconfig.apply_overrides(runconfig.load(config_path), [o for o in overrides if not o.startswith("run.seed=")])
+def _cell_digest(base: dict, overrides) -> str:
+    """runconfig.digest of a cell's resolved run config without its seed (base: run.yaml with
+    the --config file laid over it, runconfig.load; then the cell's overrides): what its runs
+    are made from, whatever the file is called, wherever it lies and in whatever order it lists
+    them."""
+    cfg = runconfig.apply_overrides(base, [o for o in overrides if not o.startswith("run.seed=")])
     cfg["run"].pop("seed", None)
-    return hashlib.sha256(yaml.safe_dump(cfg, sort_keys=True).encode()).hexdigest()[:16]
+    return runconfig.digest(cfg)
 
 
 def _cell_settings(tasks) -> dict:
@@ -212,26 +211,31 @@ def _cell_settings(tasks) -> dict:
     function of besides their seed (the duration, T0, N and node settings are among the
     overrides; DIGEST, _cell_digest, is of the whole resolved config: an edited --config file
     is another config, the same contents under another path the same one)."""
-    settings = {}
+    settings, bases = {}, {}
     for t in tasks:
         key = f"{t.study}:{t.cell}"
         if key not in settings:
+            if t.config_path not in bases:      # (each config file read once, not once per cell)
+                bases[t.config_path] = runconfig.load(t.config_path)
             overrides = [str(o) for o in t.overrides if not str(o).startswith("run.seed=")]
-            settings[key] = [*overrides, f"config=sha256:{_cell_digest(t.config_path, overrides)}"]
+            settings[key] = [*overrides, f"config=sha256:{_cell_digest(bases[t.config_path], overrides)}"]
     return settings
 
 
-def _current(entry):
+def _current(entry, bases: dict):
     """An earlier plan.yaml's settings entry in the current form: a folder swept before the
     digest recorded its config as config=PATH; that reads as PATH's config now (as it was
-    compared then), so a study folder of an earlier version still resumes."""
+    compared then), so a study folder of an earlier version still resumes. bases: the configs
+    read so far, by path."""
     if not entry or not str(entry[-1]).startswith("config=") or str(entry[-1]).startswith("config=sha256:"):
         return entry
-    path = pathlib.Path(str(entry[-1])[len("config="):])
-    if not path.exists():
+    path = str(entry[-1])[len("config="):]
+    if not pathlib.Path(path).exists():
         return entry
     try:
-        return [*entry[:-1], f"config=sha256:{_cell_digest(path, [str(o) for o in entry[:-1]])}"]
+        if path not in bases:
+            bases[path] = runconfig.load(path)
+        return [*entry[:-1], f"config=sha256:{_cell_digest(bases[path], [str(o) for o in entry[:-1]])}"]
     except runconfig.ConfigError:
         return entry
 
@@ -245,7 +249,8 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, 
         # A resumed sweep takes the runs already there: only if they were made as it would make them
         # (a resume with another --duration or -p once reported the old runs as the new ones).
         kept = (yaml.safe_load(plan_path.read_text()) or {}).get("settings") or {}
-        earlier = {cell: _current(entry) for cell, entry in kept.items() if cell in settings}
+        bases = {}
+        earlier = {cell: _current(entry, bases) for cell, entry in kept.items() if cell in settings}
         clash = sorted(cell for cell in settings if cell in earlier and earlier[cell] != settings[cell])
         if clash:
             cell = clash[0]

@@ -483,19 +483,20 @@ def write_metadata_yaml(path, files, topics: dict, counts: dict, first_ns: int, 
 
 def run_config_digest(custom_data: dict):
     """sha256 (16 hex digits) of the run config a bag's custom data carries (foa_run_config, read
-    as YAML and written with sorted keys: copies that reformat it keep it), None without one."""
+    as YAML: runconfig.digest, so copies that reformat it keep it), None without one."""
     import hashlib
 
     import yaml
+
+    from foa_bringup import runconfig
 
     text = custom_data.get("foa_run_config")
     if not text:
         return None
     try:
-        canonical = yaml.safe_dump(yaml.safe_load(text), sort_keys=True)
+        return runconfig.digest(yaml.safe_load(text))
     except yaml.YAMLError:
-        canonical = str(text)
-    return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+        return hashlib.sha256(str(text).encode()).hexdigest()[:16]
 
 
 def bag_custom_data(path) -> dict:

@@ -124,6 +124,14 @@ def _read(path: pathlib.Path, label: str) -> dict:
     return {"run": dict(data.get("run") or {}), "nodes": {n: dict(nodes.get(n) or {}) for n in NODES}}
 
 
+def digest(cfg: dict) -> str:
+    """sha256 (16 hex digits) of a run config's contents, keys sorted: the same for the same
+    settings in any order, any file or any formatting (foa sweep's cells, a replay's source)."""
+    import hashlib
+
+    return hashlib.sha256(yaml.safe_dump(cfg, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def parse_value(text: str):
     """A command-line value as YAML would read it (numbers, booleans, lists, strings); plain
     numbers like 1e-6, which YAML 1.1 leaves a string, are numbers."""
