@@ -5,13 +5,15 @@ against the single constant-velocity model.
 
     python benchmarks/bench_manoeuvre.py [--seeds 0,1] [--duration 300] [--cases case1,...]
         [--variants imm,imm_one_turn,imm_cv_pair,cv,imm_arc] [--mode optimized]
-        [--variant 'NAME:estimator.KEY=VALUE;...' --variants NAME] [--no-timing]
+        [--variant 'NAME:estimator.KEY=VALUE;...' --variants NAME] [--no-timing] [--jobs 2] [--failures]
 
 Each run is the fast path of `foa run` (foa_bringup.graph.run_direct: the same nodes, no DDS
 discovery) with the run config foa_bringup/config/run.yaml, the case, the seed and the
 variant's estimator parameters on top. A turn is where the AUV truth's turn rate (from its
 velocity) exceeds 0.003 rad/s; a leg everywhere else. Variants:
-- imm: the estimator's default (steady CV, left and right coordinated turns, manoeuvre CV);
+- imm: the estimator's default (steady CV, left and right coordinated turns, manoeuvre CV, and
+  since session 18 a heading-change CV: its noise across its course alone);
+- imm_isotropic: the default before session 18, without the heading-change model;
 - imm_one_turn: one coordinated-turn model starting its turns from 0 +- 0.02 rad/s;
 - imm_cv_pair: the IMM of the two constant-velocity models alone (the previous default);
 - cv: one constant-velocity model at the run config's 1e-2 m^2/s^4;
@@ -28,6 +30,7 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -39,18 +42,27 @@ from foa_bringup.graph import run_direct  # noqa: E402
 
 VARIANTS = {
     "imm": [],
+    # the default before session 18: the same models without cv_heading (every model isotropic)
+    "imm_isotropic": ["estimator.imm_model_names=[cv_steady,turn_left,turn_right,cv_manoeuvre]",
+                      "estimator.imm_accel_noise_variances=[1e-5,1e-4,1e-4,1e-2]",
+                      "estimator.imm_along_accel_noise_variances=[1e-5,1e-4,1e-4,1e-2]",
+                      "estimator.imm_mean_sojourn=[100.0,40.0,40.0,40.0]", "estimator.imm_turn_rate_noises=[0.0,5e-6,5e-6,0.0]",
+                      "estimator.imm_turn_rate_prior_means=[0.0,0.03,-0.03,0.0]"],
     "imm_one_turn": ["estimator.imm_model_names=[cv_steady,coordinated_turn,cv_manoeuvre]",
                      "estimator.imm_accel_noise_variances=[1e-5,1e-4,1e-2]",
+                     "estimator.imm_along_accel_noise_variances=[1e-5,1e-4,1e-2]",
                      "estimator.imm_mean_sojourn=[100.0,40.0,40.0]", "estimator.imm_turn_rate_noises=[0.0,5e-6,0.0]",
                      "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.0]"],
     "imm_cv_pair": ["estimator.imm_model_names=[cv_steady,cv_manoeuvre]",
-                    "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_mean_sojourn=[100.0,40.0]",
+                    "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_along_accel_noise_variances=[1e-5,1e-2]",
+                    "estimator.imm_mean_sojourn=[100.0,40.0]",
                     "estimator.imm_turn_rate_noises=[0.0,0.0]", "estimator.imm_turn_rate_prior_means=[0.0,0.0]"],
     "cv": ["estimator.motion_model=cv"],
     # (see the docstring: for the gentle 0.005-0.02 rad/s turns that the turn models, starting
     # at +-0.03 rad/s, do not take up)
     "imm_arc": ["estimator.imm_model_names=[cv_steady,arc,turn_left,turn_right,cv_manoeuvre]",
                 "estimator.imm_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
+                "estimator.imm_along_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
                 "estimator.imm_mean_sojourn=[100.0,100.0,40.0,40.0,40.0]",
                 "estimator.imm_turn_rate_noises=[0.0,1e-6,5e-6,5e-6,0.0]",
                 "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.03,-0.03,0.0]"],
@@ -66,13 +78,38 @@ def one_run(case, seed, duration, mode, overrides):
     m = metrics.run_metrics(t, cfg["run"]["divergence_error"])
     est, auv = t.estimates, t.auv_truth
     if not len(est.t):
-        return m, np.zeros(0), np.zeros(0, dtype=bool)
+        return m, np.zeros(0), np.zeros(0, dtype=bool), None
     true_p, true_v = metrics.truth_at(auv.t, auv.p, auv.v, est.t)
     err = np.concatenate([est.p - true_p, est.v - true_v], axis=1)
     nees6 = metrics.nees(err, est.cov)
     rate = metrics.turn_rates_from_velocity(auv.t, auv.v)
     turning = np.abs(np.interp(est.t, auv.t[1:], rate)) > TURNING
-    return m, nees6, turning
+    first = first_nees_failure(est.t - auv.t[0], nees6)
+    if first is None:
+        return m, nees6, turning, None
+    # The geometry before the failure: the angle between the AUV's true course and the
+    # horizontal line of sight from the USV (0: the USV trails it in line, where the FOA sees
+    # the AUV's speed but not its heading; 90: abeam), median over the 15 s before.
+    usv = t.usv_truth
+    before = (est.t - auv.t[0] >= first - 15.0) & (est.t - auv.t[0] <= first)
+    usv_p = np.stack([np.interp(est.t[before], usv.t, usv.p[:, i]) for i in range(2)], axis=1)
+    los = true_p[before, :2] - usv_p
+    course = true_v[before, :2]
+    angle = np.degrees(np.abs(np.arctan2(los[:, 0] * course[:, 1] - los[:, 1] * course[:, 0],
+                                         np.sum(los * course, axis=1))))
+    return m, nees6, turning, (first, float(np.median(np.minimum(angle, 180.0 - angle))))
+
+
+def first_nees_failure(times, nees6, nees_run: int = 5, probability: float = 0.999):
+    """The run time [s] at which model.md's NEES test (foa_analysis.metrics.diverged: NEES6
+    above its 99.9 % point for nees_run consecutive estimates) first fails, or None."""
+    bound = metrics.chi_square.ppf(probability, 6)
+    run = 0
+    for t, value in zip(times, nees6):
+        run = run + 1 if value > bound else 0
+        if run >= nees_run:
+            return float(t)
+    return None
 
 
 def band_text(values):
@@ -101,6 +138,10 @@ def update_time(rounds=5):
     return {label: statistics.median(t) * 1e3 for label, t in samples.items()}
 
 
+def _one_run(job):
+    return one_run(*job)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="0,1")
@@ -112,6 +153,10 @@ def main():
     ap.add_argument("--variant", action="append", default=[], metavar="NAME:SECTION.KEY=VALUE;...",
                     help="an extra variant: a name and its -p overrides separated by ';' (add NAME to --variants)")
     ap.add_argument("--no-timing", action="store_true", help="skip the add_foa timing")
+    ap.add_argument("--failures", action="store_true",
+                    help="also print, per seed, the run time at which the NEES test first failed, and the "
+                         "geometry before it (the line of sight's angle to the AUV's course)")
+    ap.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (the figures do not depend on it)")
     args = ap.parse_args()
     for spec in args.variant:
         name, sep, overrides = spec.partition(":")
@@ -125,15 +170,24 @@ def main():
     print(f"closed loop, {args.mode}, {args.duration:.0f} s, seeds {seeds}; mean NEES6 [95% band]")
     for case in args.cases.split(","):
         for variant in args.variants.split(","):
-            runs = [one_run(case, seed, args.duration, args.mode, VARIANTS[variant]) for seed in seeds]
-            sse = sum(m.sse_position for m, _, _ in runs)
-            count = sum(m.estimates for m, _, _ in runs)
+            jobs = [(case, seed, args.duration, args.mode, VARIANTS[variant]) for seed in seeds]
+            if args.jobs > 1:
+                with ProcessPoolExecutor(args.jobs) as pool:
+                    runs = list(pool.map(_one_run, jobs))
+            else:
+                runs = [_one_run(job) for job in jobs]
+            sse = sum(m.sse_position for m, _, _, _ in runs)
+            count = sum(m.estimates for m, _, _, _ in runs)
             rmse = (sse / count) ** 0.5 if count else float("nan")
-            diverged = sum(bool(m.diverged) for m, _, _ in runs)
-            nees = np.concatenate([n for _, n, _ in runs])
-            turning = np.concatenate([tr for _, _, tr in runs])
+            diverged = sum(bool(m.diverged) for m, _, _, _ in runs)
+            nees = np.concatenate([n for _, n, _, _ in runs])
+            turning = np.concatenate([tr for _, _, tr, _ in runs])
             print(f"{case} {variant:12s} RMSE {rmse:7.2f} m  diverged {diverged}/{len(runs)}  "
                   f"legs {band_text(nees[~turning])}  turns {band_text(nees[turning])}", flush=True)
+            if args.failures:
+                print("    NEES test first failed at [s] (line of sight to the AUV's course [deg] over the 15 s "
+                      "before, 0 in line, 90 abeam; per seed, - held): "
+                      + " ".join("-" if f is None else f"{f[0]:.0f} ({f[1]:.0f})" for _, _, _, f in runs), flush=True)
     if args.no_timing:
         return
     times = update_time()

@@ -38,7 +38,7 @@ LIMIT = chi2.ppf(0.9973, 3)
 ONE_TURN = dict(imm_model_names=("cv_steady", "coordinated_turn", "cv_manoeuvre"),
                 imm_accel_noise_variances=(1e-5, 1e-4, 1e-2), imm_mean_sojourn=(100.0, 40.0, 40.0),
                 imm_turn_rate_noises=(0.0, 5e-6, 0.0), imm_turn_rate_prior_means=(0.0, 0.0, 0.0),
-                imm_turn_rate_prior_std=0.02)
+                imm_turn_rate_prior_std=0.02, imm_along_accel_noise_variances=())
 VARIANTS = {
     "imm": {},
     "imm_one_turn": ONE_TURN,
@@ -46,7 +46,12 @@ VARIANTS = {
     "imm_tight_turn": {**ONE_TURN, "imm_turn_rate_prior_std": 0.015, "imm_turn_rate_noises": (0.0, 2e-6, 0.0)},
     "imm_cv_pair": dict(imm_model_names=("cv_steady", "cv_manoeuvre"), imm_accel_noise_variances=(1e-5, 1e-2),
                         imm_mean_sojourn=(100.0, 40.0), imm_turn_rate_noises=(0.0, 0.0),
-                        imm_turn_rate_prior_means=(0.0, 0.0)),
+                        imm_turn_rate_prior_means=(0.0, 0.0), imm_along_accel_noise_variances=()),
+    # the default before session 18, without the heading-change model (every model isotropic)
+    "imm_isotropic": dict(imm_model_names=("cv_steady", "turn_left", "turn_right", "cv_manoeuvre"),
+                          imm_accel_noise_variances=(1e-5, 1e-4, 1e-4, 1e-2), imm_mean_sojourn=(100.0, 40.0, 40.0, 40.0),
+                          imm_turn_rate_noises=(0.0, 5e-6, 5e-6, 0.0), imm_turn_rate_prior_means=(0.0, 0.03, -0.03, 0.0),
+                          imm_along_accel_noise_variances=()),
 }
 
 

@@ -1,29 +1,29 @@
 metrics:
   estimates: 194
   first_estimate_time: 21.087867131
-  rmse_position: 2.9061527818146202
-  rmse_velocity: 0.0989537228336759
-  final_position_error: 0.6798009574978969
-  mean_nees6: 2.718504563412669
-  mean_nees3: 1.9247020371852306
+  rmse_position: 2.7399555978261954
+  rmse_velocity: 0.09984532742855234
+  final_position_error: 0.7953410553802579
+  mean_nees6: 2.4741952540540444
+  mean_nees3: 1.6980148027569073
   nees6_bounds:
   - 5.522377990029227
   - 6.497148522520742
   nees3_bounds:
   - 2.6651805289772046
   - 3.354343566548107
-  usv_mas: 2.4806824688294937
-  usv_matr: 0.10987248044806598
+  usv_mas: 2.4252129867520833
+  usv_matr: 0.10930603587988598
   auv_mas: 1.9995357598460441
   auv_matr: 0.0004128581929846753
   diverged: false
   divergence_reason: ''
-  sse_position: 1638.4704543022776
-  sse_velocity: 1.8996168169529266
+  sse_position: 1456.427195543466
+  sse_velocity: 1.9340033454070766
 steps: 201
 sim_time: 600.0
-wall_time: 9.595419850000326
-real_time_factor: 62.52983291814788
+wall_time: 9.531214144000842
+real_time_factor: 62.95105649028496
 interrupted: false
 recording:
   recorded:
@@ -49,16 +49,17 @@ node_counters:
     pings_lost: 0
     pings_without_auv_truth: 0
   estimator:
-    batch_check: 7
-    batch_check_skipped_manoeuvre: 9
-    batch_check_track_is_a_mode: 1
+    batch_check: 6
+    batch_check_skipped_manoeuvre: 10
     depth_gated_outlier: 0
     init_batch_done: 1
     init_batch_not_gaussian: 2
+    init_fit_refused: 3
     init_trimmed_foa: 0
     initialised: 1
   planner:
     estimate_nonfinite: 0
     estimate_turn_rate_nonfinite: 0
     gps_covariance_defaulted: 0
+    gps_fix_far_from_datum: 0
     gps_rejected: 0

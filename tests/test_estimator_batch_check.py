@@ -4,9 +4,11 @@ on a wrong state, and leaves a right one alone.
 White-box: a track on the project's orbit scenario (realistic FOA, GPS and depth noise) is
 moved off the truth with its own small covariance kept, as an EKF locked on a wrong state
 would be, and the check is asked at once; the same run unmoved is never corrected over 200
-pings. Known limit (strict xfail): fed on after the move, the later checks' fits are a little
-non-Gaussian (FoaInitiator.nonlinearity 2.15 > init_max_nonlinearity 2.0) and the check
-leaves the track 36 m off."""
+pings. Fed on after the move, the track moved by (-30, 20) m is corrected and ends 0.3 m off
+(since session 18's cv_heading model; before it the later checks' fits were a little
+non-Gaussian, nonlinearity 2.15 > init_max_nonlinearity 2.0, and the track ended 40 m off).
+Known limit (strict xfail): moved by (-120, 90) or (25, -25) m the locked track believes it
+turns and every check is skipped as a manoeuvre (170 and 66 m off at the end)."""
 
 import dataclasses
 
@@ -51,13 +53,19 @@ def test_a_track_locked_off_the_truth_is_corrected(run, offset):
     assert err < 5.0, f"{err:.1f} m off after the correction"
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 open: fed on after the move, the later checks' best fits measure "
-                   "nonlinearity 2.15 > init_max_nonlinearity 2.0, so the check does not correct")
-def test_a_track_locked_off_the_truth_is_corrected_as_the_foas_go_on(run):
+_SKIPPED = pytest.mark.xfail(strict=True, reason="issue 10 open: fed on after the move, the locked track believes "
+                             "it turns (its turn models take up the offset), so every check is skipped as a manoeuvre")
+
+
+@pytest.mark.parametrize("offset", [pytest.param(OFFSETS[0], marks=_SKIPPED), OFFSETS[1],
+                                    pytest.param(OFFSETS[2], marks=_SKIPPED)])
+def test_a_track_locked_off_the_truth_is_corrected_as_the_foas_go_on(run, offset):
     foas, depths, truth = run
-    tracker = _locked_off(run, OFFSETS[1])
-    feed(tracker, foas[120:160], depths)
+    tracker = _locked_off(run, offset)
+    out = feed(tracker, foas[120:200], depths)
     assert tracker.counters["batch_check_corrected"] >= 1, dict(tracker.counters)
+    err = np.linalg.norm(out[-1].x[:3] - truth[199][:3])
+    assert err < 5.0, f"{err:.1f} m off 80 FOAs after the move"
 
 
 def test_a_right_track_is_not_corrected(run):

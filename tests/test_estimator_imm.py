@@ -108,6 +108,7 @@ def test_imm_with_one_model_is_the_plain_filter_exactly():
         single = FoaTracker(EstimatorConfig(method=method, accel_noise_variance=2e-5, sound_speed_std=1.0,
                                             motion_model="imm", imm_accel_noise_variances=(2e-5,),
                                             imm_mean_sojourn=(100.0,), imm_model_names=("cv",),
+                                            imm_along_accel_noise_variances=(),
                                             imm_turn_rate_noises=(0.0,), imm_turn_rate_prior_means=(0.0,)))
         a, b = feed(plain, foas, depths), feed(single, foas, depths)
         assert sum(e is not None for e in a) > 50
@@ -139,7 +140,7 @@ def test_probabilities_valid_and_nan_free_under_gated_foas():
             continue
         seen += 1
         assert np.all(np.isfinite(e.x)) and np.all(np.isfinite(e.P)) and math.isfinite(turn_rate)
-        assert names == ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre") and len(probs) == 4
+        assert names == ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading") and len(probs) == 5
         assert all(0.0 <= p <= 1.0 for p in probs) and abs(sum(probs) - 1.0) < 1e-9
     assert seen > 60
     for h in tracker.state.hypotheses:
@@ -157,7 +158,8 @@ def test_gated_foa_predicts_the_models_and_keeps_the_predicted_probabilities():
                            lambda x, P: UpdateOutcome(x, P, 99.0, -12.0, GATED), 20, 1e-12)
     means, covs, _ = imm._models_of(h, mot)
     c, xs, Ps = imm.mix_predict(means, covs, mot.initial, mot.sojourn, 2.0, mot.accel_variances,
-                                mot.turn_rate_noises, mot.turn_rate_prior_std ** 2, 1e-12, mot.turn_rate_prior_means)
+                                mot.turn_rate_noises, mot.turn_rate_prior_std ** 2, 1e-12, mot.turn_rate_prior_means,
+                                mot.along_variances)
     assert np.allclose(first.model_probabilities, c) and np.allclose(first.model_means, xs)
     assert np.allclose(first.model_covariances, Ps)
     assert first.nis == () and first.log_weight == pytest.approx(-15.0)    # log sum_j c_j L_j, L_j = e^-12
@@ -179,8 +181,8 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
     good = [m for m in result.estimates if m.status != m.STATUS_LOST]
     assert len(good) > 50
     for msg in good:
-        assert list(msg.model_names) == ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre"]
-        assert len(msg.model_probabilities) == 4 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
+        assert list(msg.model_names) == ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading"]
+        assert len(msg.model_probabilities) == 5 and abs(sum(msg.model_probabilities) - 1.0) < 1e-9
         assert math.isfinite(msg.turn_rate) and abs(msg.turn_rate) < 0.2
     assert any(abs(m.model_probabilities[0] - good[0].model_probabilities[0]) > 1e-3 for m in good)
     plain = replay_direct(tmp_path / "bag", {"datum": list(scenario.datum), "motion_model": "cv"}, context=ros_context)
@@ -201,7 +203,7 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
         node.publish_diagnostics()
         values = {kv.key: kv.value for kv in sent[0].status[0].values}
         probs = [float(values[f"model_probability.{name}"])
-                 for name in ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre")]
+                 for name in ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading")]
         assert abs(sum(probs) - 1.0) < 1e-3
         assert math.isfinite(float(values["turn_rate_rad_s"]))
     finally:
@@ -209,8 +211,8 @@ def test_published_estimate_and_diagnostics_carry_the_model_probabilities(ros_co
 
 
 @pytest.mark.parametrize("names, message", [
-    (("cv_steady", "turn_left", "turn_left", "cv_manoeuvre"), "distinct"),
-    (("cv_steady", "", "turn_right", "cv_manoeuvre"), "non-empty"),
+    (("cv_steady", "turn_left", "turn_left", "cv_manoeuvre", "cv_heading"), "distinct"),
+    (("cv_steady", "", "turn_right", "cv_manoeuvre", "cv_heading"), "non-empty"),
     (("cv_steady", "turn_left", "turn_right"), "one entry per model"),
 ])
 def test_bad_model_name_lists_are_refused_with_a_clear_error(names, message):

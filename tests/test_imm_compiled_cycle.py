@@ -107,7 +107,8 @@ def _mode_and_predictions(cfg):
     h = GaussianHypothesis(np.array([10.0, 20.0, -50.0, 1.0, 0.5, 0.0]), A @ A.T + np.eye(6), -3.0)
     means, covs, mu = imm._models_of(h, mot)
     _, xs, _ = imm.mix_predict(means, covs, mu, mot.sojourn, 2.0, mot.accel_variances, mot.turn_rate_noises,
-                               mot.turn_rate_prior_std ** 2, cfg.min_variance, mot.turn_rate_prior_means)
+                               mot.turn_rate_prior_std ** 2, cfg.min_variance, mot.turn_rate_prior_means,
+                               mot.along_variances)
     return mot, h, xs
 
 

@@ -26,9 +26,9 @@ MATR_TOLERANCE = 0.008   # [rad/s]
 MAS_TOLERANCE = 0.04     # [m/s]
 # (case, mode, disturbance_model): (MAS [m/s], MATR [rad/s]) documented in docs/simulator.md
 DOCUMENTED = {
-    ("case1", "linear_follow", "velocity"): (2.2663, 0.0573),
-    ("case2", "optimized", "velocity"): (2.4189, 0.0673),
-    ("case1", "linear_follow", "literal"): (2.2318, 0.1093),
+    ("case1", "linear_follow", "velocity"): (2.2635, 0.0552),
+    ("case2", "optimized", "velocity"): (2.3524, 0.0665),
+    ("case1", "linear_follow", "literal"): (2.2303, 0.1092),
 }
 
 

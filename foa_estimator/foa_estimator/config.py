@@ -99,14 +99,27 @@ class EstimatorConfig:
     # median RMSE 6.2 m; one turn model 0.68 / 7.1 m; the two constant-velocity models alone
     # 0.33 / 75.6 m) and benchmarks/bench_manoeuvre.py (closed loop, case4: RMSE 12.2 m against
     # 29.7 m with one turn model and 58.9 m with the two CV models).
-    imm_model_names: Tuple[str, ...] = ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre")
-    # sigma_u_a^2 of each model [m^2/s^4].
-    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-4, 1e-2)
+    imm_model_names: Tuple[str, ...] = ("cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading")
+    # sigma_u_a^2 of each model [m^2/s^4] (across its course where imm_along_accel_noise_variances
+    # differs).
+    imm_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-4, 1e-2, 1e-2)
     # Mean time the AUV stays in each model [s] (a continuous-time Markov chain: over an
     # elapsed dt a model is kept with probability exp(-dt / sojourn), left to the others evenly;
     # per second of elapsed time, so the ping interval and gaps need no assumption). Survey
     # legs last minutes, a 90 deg turn at 0.02-0.05 rad/s 30-80 s.
-    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0, 40.0)
+    imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0, 40.0, 40.0)
+    # sigma_u_a^2 of each model along its horizontal course and vertically [m^2/s^4], <= its
+    # imm_accel_noise_variances entry, which then acts across the course alone (a heading
+    # change at constant speed; foa_model.compiled.cv_predict_heading); equal: isotropic; ()
+    # every model isotropic. cv_heading: an AUV turns at constant speed, and from a USV that
+    # trails it the FOA sees its speed, not its heading: the isotropic manoeuvre model predicts
+    # the FOA more broadly than the data need, its likelihood loses to the steady model's through
+    # a turn it cannot see, and the steady model's confident course hid 2 m/s velocity errors
+    # (closed loop case 4, seed 121, 30-42 s: the line of sight within 20 deg of the course).
+    # With cv_heading (README, known limits: benchmarks/bench_manoeuvre.py --variants
+    # imm,imm_isotropic, seeds 100-115, 1800 s) fewer long runs of the gentle-turn cases fail
+    # the NEES test; the turns a trailing USV cannot see (case 4) are not cured.
+    imm_along_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-4, 1e-2, 1e-5)
     # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
     # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
     # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004
@@ -114,11 +127,11 @@ class EstimatorConfig:
     # with a 0.03 rad/s prior std) explains a straight AUV seen from a circling USV as a turn
     # (tests/test_estimator_foreign.py, circle #41); a tighter one (2e-6, 0.015 rad/s) loses a
     # straight weave (#40).
-    imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 5e-6, 0.0)
+    imm_turn_rate_noises: Tuple[float, ...] = (0.0, 5e-6, 5e-6, 0.0, 0.0)
     # [rad/s] the turn rate each turn model starts a turn from (what a constant-velocity model
     # hands it at mixing: this +- imm_turn_rate_prior_std; ignored for constant-velocity models).
     # Survey AUVs turn at 0.01-0.05 rad/s either way.
-    imm_turn_rate_prior_means: Tuple[float, ...] = (0.0, 0.03, -0.03, 0.0)
+    imm_turn_rate_prior_means: Tuple[float, ...] = (0.0, 0.03, -0.03, 0.0, 0.0)
     imm_turn_rate_prior_std: float = 0.02
 
     def validate(self) -> None:
@@ -147,6 +160,12 @@ class EstimatorConfig:
             if not all(q > 0 for q in self.imm_accel_noise_variances) or not all(
                     t > 0 for t in self.imm_mean_sojourn):
                 raise ValueError("imm_accel_noise_variances and imm_mean_sojourn must be > 0")
+            along = self.imm_along_accel_noise_variances
+            if along and (len(along) != m or not all(
+                    math.isfinite(q) and 0 < q <= a for q, a in zip(along, self.imm_accel_noise_variances))):
+                raise ValueError("imm_along_accel_noise_variances needs one entry per model (or none: every model "
+                                 "isotropic), each > 0 and <= its imm_accel_noise_variances entry (which then acts "
+                                 f"across the course), got {list(along)} for {list(self.imm_accel_noise_variances)}")
         if self.window_size < 6:
             raise ValueError(f"window_size must be >= 6 (6 unknowns), got {self.window_size}")
         for name in ("sound_speed", "search_radius", "search_grid_step", "covariance_inflation",

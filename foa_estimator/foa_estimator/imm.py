@@ -58,6 +58,8 @@ class ImmMotion:
     initial: np.ndarray           # (M,) start probabilities: the chain's stationary ones (∝ sojourn)
     turn_rate_prior_std: float = 0.03  # [rad/s] a constant-velocity model's w at mixing: 0 +- this
     turn_rate_prior_means: np.ndarray = None  # (M,) [rad/s] the w a turn model starts a turn from
+    along_variances: np.ndarray = None  # (M,) [m^2/s^4] a CV model's noise along its course and vertically
+    #                                     (accel_variances then acts across its course); None: isotropic
 
     @property
     def size(self) -> int:
@@ -66,6 +68,8 @@ class ImmMotion:
     def __post_init__(self):
         # (M,) 1.0 for the models that describe a manoeuvre (a turn rate, or more acceleration
         # noise than the quietest model), else 0.0.
+        if self.along_variances is None:
+            object.__setattr__(self, "along_variances", self.accel_variances.copy())
         object.__setattr__(self, "manoeuvre", ((self.turn_rate_noises > 0.0) | (
             self.accel_variances > self.accel_variances.min())).astype(float))
 
@@ -88,9 +92,13 @@ def _motion(config) -> ImmMotion:
         return ImmMotion(("cv",), np.array([config.accel_noise_variance]), np.zeros(1), np.array([math.inf]),
                          np.ones(1), 0.03, np.zeros(1))
     sojourn = np.array(config.imm_mean_sojourn, dtype=float)
-    return ImmMotion(tuple(config.imm_model_names), np.array(config.imm_accel_noise_variances, dtype=float),
+    accel = np.array(config.imm_accel_noise_variances, dtype=float)
+    along = np.array(config.imm_along_accel_noise_variances, dtype=float) if config.imm_along_accel_noise_variances \
+        else accel.copy()
+    return ImmMotion(tuple(config.imm_model_names), accel,
                      np.array(config.imm_turn_rate_noises, dtype=float), sojourn, sojourn / sojourn.sum(),
-                     float(config.imm_turn_rate_prior_std), np.array(config.imm_turn_rate_prior_means, dtype=float))
+                     float(config.imm_turn_rate_prior_std), np.array(config.imm_turn_rate_prior_means, dtype=float),
+                     along)
 
 
 @njit(cache=True)
@@ -106,7 +114,8 @@ def transition(dt, sojourn):
 
 
 @njit(cache=True)
-def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means):
+def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means,
+                along_variances):
     """Steps 1-3a on the models' 7-states [x y z vx vy vz w]: (c (M,), each model's mixed and
     predicted mean (M, 7) and covariance (M, 7, 7)). A turn model predicts with its own w
     (compiled.ct_predict); a constant-velocity model's six states are a CV prediction and its
@@ -136,11 +145,19 @@ def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises,
                     src[i, 6] = prior_means[j]
         x0, P0 = combine(src, covs, w)
         if turn_rate_noises[j] > 0.0:
-            x, P = compiled.ct_predict(x0, P0, dt, accel_variances[j], turn_rate_noises[j])
+            if along_variances[j] == accel_variances[j]:
+                x, P = compiled.ct_predict(x0, P0, dt, accel_variances[j], turn_rate_noises[j])
+            else:
+                x, P = compiled.ct_predict_heading(x0, P0, dt, accel_variances[j], along_variances[j],
+                                                   turn_rate_noises[j])
             Ps[j] = compiled.make_pd(P, floor)
             xs[j] = x
         else:
-            x6, P6 = compiled.cv_predict(x0[:6].copy(), P0[:6, :6].copy(), dt, accel_variances[j])
+            if along_variances[j] == accel_variances[j]:
+                x6, P6 = compiled.cv_predict(x0[:6].copy(), P0[:6, :6].copy(), dt, accel_variances[j])
+            else:
+                x6, P6 = compiled.cv_predict_heading(x0[:6].copy(), P0[:6, :6].copy(), dt, accel_variances[j],
+                                                     along_variances[j])
             xs[j] = constant_velocity_state(x6, compiled.make_pd(P6, floor), prior_var, Ps[j])
     return c, xs, Ps
 
@@ -254,8 +271,8 @@ def posterior(turn_rate_noise, x7, P7, x6, P6, prior_var, means_out, covs_out, j
 
 
 @njit(cache=True)
-def cycle(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means, depths,
-          depth_gate, depth_floor, row, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance, gate,
+def cycle(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor, prior_means,
+          along_variances, depths, depth_gate, depth_floor, row, c0, model_delay, sound_speed_var, k_e_db, beta, l0, min_variance, gate,
           iterations):
     """Steps 1-5 in one call, each model's FOA update the updaters' compiled kernel
     (_iterated_foa_update_row, its arguments after row from Updater.kernel_args); depths (K, 3)
@@ -263,7 +280,7 @@ def cycle(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior
     Returns (model means, covariances, probabilities, log lambda, combined mean, covariance,
     the mode's NIS, its code, the lead model's depth reports used and gated)."""
     c, xs, Ps = mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises, prior_var, floor,
-                            prior_means)
+                            prior_means, along_variances)
     m = c.shape[0]
     lead = np.argmax(c)
     codes = np.empty(m, dtype=np.int64)
@@ -354,7 +371,7 @@ def step(mot: ImmMotion, h: GaussianHypothesis, dt: float, depth, update, nis_wi
     means, covs, mu = _models_of(h, mot)
     prior_var = mot.turn_rate_prior_std ** 2
     c, xs, Ps = mix_predict(means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, prior_var,
-                            floor, mot.turn_rate_prior_means)
+                            floor, mot.turn_rate_prior_means, mot.along_variances)
     m = mot.size
     lead = int(np.argmax(c))
     used = 0
@@ -388,7 +405,7 @@ def step_compiled(mot: ImmMotion, h: GaussianHypothesis, dt: float, depths, dept
     means, covs, mu = _models_of(h, mot)
     new_means, new_covs, new_mu, log_lambda, x, P, nis, code, used, gated = cycle(
         means, covs, mu, mot.sojourn, dt, mot.accel_variances, mot.turn_rate_noises, mot.turn_rate_prior_std ** 2,
-        floor, mot.turn_rate_prior_means, depths, depth_gate, depth_floor, row, *kernel_args)
+        floor, mot.turn_rate_prior_means, mot.along_variances, depths, depth_gate, depth_floor, row, *kernel_args)
     return _mode(h, x, P, log_lambda, nis, code, new_means, new_covs, new_mu, nis_window), \
         UpdateOutcome(x, P, nis, log_lambda, CODES[code]), used, gated
 

@@ -48,7 +48,8 @@ uint32 track_id                 # increments at every (re-)initialisation
 
 # Motion models (parameter motion_model): the names of the models of the published mode and
 # their probabilities, in the same order, summing to 1. motion_model "cv": ["cv"], [1.0];
-# "imm" (interacting multiple model, by default ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre"]): the probability of
+# "imm" (interacting multiple model, by default ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre",
+# "cv_heading"]): the probability of
 # each model after this FOA (its start probabilities while the track is still initialising).
 # Both empty when the estimate carries no track (status LOST after the track was dropped).
 string[] model_names

@@ -239,6 +239,43 @@ def cv_predict(x, P, dt, accel_variance):
 
 
 @njit(cache=True)
+def add_across_course_noise(P, vx, vy, dt, extra_variance):
+    """Add to P (6 or 7 square) the white-acceleration noise of eq. 6 at extra_variance on the
+    horizontal axis across the course (vx, vy) only; below 0.1 m/s, where the course is
+    undefined, on both horizontal axes."""
+    speed = math.hypot(vx, vy)
+    if speed < 0.1:
+        u = np.array([[1.0, 0.0], [0.0, 1.0]])
+    else:
+        nx, ny = -vy / speed, vx / speed
+        u = np.array([[nx * nx, nx * ny], [nx * ny, ny * ny]])
+    a = abs(dt)
+    q_pp = extra_variance * a ** 4 / 4.0
+    q_pv = extra_variance * a ** 3 / 2.0
+    q_vv = extra_variance * a ** 2
+    for i in range(2):
+        for j in range(2):
+            P[i, j] += q_pp * u[i, j]
+            P[i, 3 + j] += q_pv * u[i, j]
+            P[3 + i, j] += q_pv * u[i, j]
+            P[3 + i, 3 + j] += q_vv * u[i, j]
+
+
+@njit(cache=True)
+def cv_predict_heading(x, P, dt, across_variance, along_variance):
+    """cv_predict with the acceleration noise split by the state's own horizontal course:
+    across_variance on the horizontal axis across its velocity (a change of heading),
+    along_variance along it and vertically (a change of speed or depth rate). An AUV turns
+    at constant speed: seen from a USV that trails it (the line of sight along its course)
+    the FOA observes the speed, not the heading, and a model noisy on both predicts the FOA
+    more broadly than the heading alone makes it (the IMM's likelihoods then favour the
+    quietest model whatever the AUV does). across_variance >= along_variance."""
+    x_new, P_new = cv_predict(x, P, dt, along_variance)
+    add_across_course_noise(P_new, x[3], x[4], dt, across_variance - along_variance)
+    return x_new, P_new
+
+
+@njit(cache=True)
 def ct_transition(x, dt):
     """The nearly-coordinated-turn motion of the 7-state [x y z vx vy vz w] over dt (any sign):
     the state dt later and the Jacobian F (7, 7) of it w.r.t. x (w included). The horizontal
@@ -305,6 +342,15 @@ def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
         P_new[3 + i, i] += q_pv
         P_new[3 + i, 3 + i] += q_vv
     P_new[6, 6] += turn_rate_variance * q
+    return x_new, P_new
+
+
+@njit(cache=True)
+def ct_predict_heading(x, P, dt, across_variance, along_variance, turn_rate_variance):
+    """ct_predict with its acceleration noise split by course as cv_predict_heading (the
+    predicted course)."""
+    x_new, P_new = ct_predict(x, P, dt, along_variance, turn_rate_variance)
+    add_across_course_noise(P_new, x_new[3], x_new[4], dt, across_variance - along_variance)
     return x_new, P_new
 
 
