@@ -45,16 +45,16 @@ VARIANTS = {
     # the default before session 18: the same models without cv_heading (every model isotropic)
     "imm_isotropic": ["estimator.imm_model_names=[cv_steady,turn_left,turn_right,cv_manoeuvre]",
                       "estimator.imm_accel_noise_variances=[1e-5,1e-4,1e-4,1e-2]",
-                      "estimator.imm_along_accel_noise_variances=[1e-5,1e-4,1e-4,1e-2]",
+                      "estimator.imm_along_accel_noise_variances=[0.0,0.0,0.0,0.0]",
                       "estimator.imm_mean_sojourn=[100.0,40.0,40.0,40.0]", "estimator.imm_turn_rate_noises=[0.0,5e-6,5e-6,0.0]",
                       "estimator.imm_turn_rate_prior_means=[0.0,0.03,-0.03,0.0]"],
     "imm_one_turn": ["estimator.imm_model_names=[cv_steady,coordinated_turn,cv_manoeuvre]",
                      "estimator.imm_accel_noise_variances=[1e-5,1e-4,1e-2]",
-                     "estimator.imm_along_accel_noise_variances=[1e-5,1e-4,1e-2]",
+                     "estimator.imm_along_accel_noise_variances=[0.0,0.0,0.0]",
                      "estimator.imm_mean_sojourn=[100.0,40.0,40.0]", "estimator.imm_turn_rate_noises=[0.0,5e-6,0.0]",
                      "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.0]"],
     "imm_cv_pair": ["estimator.imm_model_names=[cv_steady,cv_manoeuvre]",
-                    "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_along_accel_noise_variances=[1e-5,1e-2]",
+                    "estimator.imm_accel_noise_variances=[1e-5,1e-2]", "estimator.imm_along_accel_noise_variances=[0.0,0.0]",
                     "estimator.imm_mean_sojourn=[100.0,40.0]",
                     "estimator.imm_turn_rate_noises=[0.0,0.0]", "estimator.imm_turn_rate_prior_means=[0.0,0.0]"],
     "cv": ["estimator.motion_model=cv"],
@@ -62,7 +62,7 @@ VARIANTS = {
     # at +-0.03 rad/s, do not take up)
     "imm_arc": ["estimator.imm_model_names=[cv_steady,arc,turn_left,turn_right,cv_manoeuvre]",
                 "estimator.imm_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
-                "estimator.imm_along_accel_noise_variances=[1e-5,1e-5,1e-4,1e-4,1e-2]",
+                "estimator.imm_along_accel_noise_variances=[0.0,0.0,0.0,0.0,0.0]",
                 "estimator.imm_mean_sojourn=[100.0,100.0,40.0,40.0,40.0]",
                 "estimator.imm_turn_rate_noises=[0.0,1e-6,5e-6,5e-6,0.0]",
                 "estimator.imm_turn_rate_prior_means=[0.0,0.0,0.03,-0.03,0.0]"],
@@ -186,7 +186,7 @@ def main():
                   f"legs {band_text(nees[~turning])}  turns {band_text(nees[turning])}", flush=True)
             if args.failures:
                 print("    NEES test first failed at [s] (line of sight to the AUV's course [deg] over the 15 s "
-                      "before, 0 in line, 90 abeam; per seed, - held): "
+                      "before, 0 in line: trailing or ahead, 90 abeam; per seed, - held): "
                       + " ".join("-" if f is None else f"{f[0]:.0f} ({f[1]:.0f})" for _, _, _, f in runs), flush=True)
     if args.no_timing:
         return

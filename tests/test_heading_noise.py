@@ -91,16 +91,56 @@ def test_the_default_imm_has_a_heading_model_and_it_predicts_with_the_split():
 @pytest.mark.parametrize("along, message", [
     ((1e-5, 1e-4), "one entry per model"),
     ((1e-5, 1e-4, 1e-4, 1e-2, 2e-2), "<= its imm_accel_noise_variances entry"),
-    ((1e-5, 1e-4, 1e-4, 1e-2, 0.0), "> 0"),
-    ((1e-5, 1e-4, 1e-4, 1e-2, math.nan), "> 0"),
+    ((1e-5, 1e-4, 1e-4, 1e-2, -1e-5), ">= 0"),
+    ((1e-5, 1e-4, 1e-4, 1e-2, math.nan), ">= 0"),
 ])
 def test_bad_along_course_noises_are_refused(along, message):
     with pytest.raises(ValueError, match=message):
         EstimatorConfig(imm_along_accel_noise_variances=along).validate()
 
 
-def test_no_along_course_noises_means_every_model_isotropic():
-    cfg = EstimatorConfig(imm_along_accel_noise_variances=())
+@pytest.mark.parametrize("along", [(), (0.0, 0.0, 0.0, 0.0, 0.0)])
+def test_no_along_course_noises_means_every_model_isotropic(along):
+    cfg = EstimatorConfig(imm_along_accel_noise_variances=along)
     cfg.validate()
     mot = imm.motion(cfg)
     np.testing.assert_array_equal(mot.along_variances, mot.accel_variances)
+
+
+def test_a_zero_entry_follows_its_model_s_accel_noise():
+    # lowering the manoeuvre model's noise needs no change of the along list (its entry is 0)
+    cfg = EstimatorConfig(imm_accel_noise_variances=(1e-5, 1e-4, 1e-4, 5e-3, 1e-2))
+    cfg.validate()
+    mot = imm.motion(cfg)
+    assert mot.along_variances[3] == 5e-3 and mot.along_variances[4] == 1e-5
+
+
+def test_the_batch_hand_over_seeds_the_heading_model_with_its_own_split_noise():
+    """At the end of the batch phase each model starts from the fit plus the process noise the
+    batch's span adds at its own motion (FoaTracker._seed_models): for cv_heading across the
+    course only; for the isotropic models exactly the accumulated eq.-6 noise."""
+    from foa_estimator import FoaTracker
+    from foa_model.motion import accumulated_process_noise
+
+    cfg = EstimatorConfig(init_accel_noise_variance=1e-6)
+    tracker = FoaTracker(cfg)
+    mot = imm.motion(cfg)
+    times = np.arange(0.0, 36.0, 3.0)
+    noises = {j: (across, along, kernel) for j, across, along, kernel in tracker._model_batch_noises(times)}
+    x, _ = _state(0.9)
+    heading = mot.names.index("cv_heading")
+    manoeuvre = mot.names.index("cv_manoeuvre")
+    iso = tracker._batch_noise(x, *noises[manoeuvre])
+    np.testing.assert_allclose(iso, accumulated_process_noise(times, mot.accel_variances[manoeuvre] - 1e-6),
+                               rtol=1e-12, atol=1e-15)
+    split = tracker._batch_noise(x, *noises[heading])
+    t = np.array([math.cos(0.9), math.sin(0.9)])
+    n = np.array([-t[1], t[0]])
+    along = accumulated_process_noise(times, mot.along_variances[heading] - 1e-6)
+    across = accumulated_process_noise(times, mot.accel_variances[heading] - 1e-6)
+    for block in ((0, 0), (0, 3), (3, 3)):
+        r, c = block
+        assert n @ split[r:r + 2, c:c + 2] @ n == pytest.approx(across[r, c], rel=1e-12)
+        assert t @ split[r:r + 2, c:c + 2] @ t == pytest.approx(along[r, c], rel=1e-12)
+        assert split[r + 2, c + 2] == pytest.approx(along[r + 2, c + 2], rel=1e-12)
+    assert np.all(np.linalg.eigvalsh(split) >= -1e-12)

@@ -245,7 +245,9 @@ def _replay_parameters(args):
         raise BadInput(f"estimator parameters {wiring} are set by foa replay (the lockstep wiring)")
     values.update(user)
     try:
-        return check_values(runconfig.param_table("estimator"), values, "estimator."), from_bag
+        checked = check_values(runconfig.param_table("estimator"), values, "estimator.")
+        runconfig.cross_check("estimator", checked)
+        return checked, from_bag
     except ParameterError as exc:
         raise BadInput(str(exc)) from None
 

@@ -53,6 +53,18 @@ def param_table(node: str):
     return importlib.import_module(PARAM_TABLES[node]).PARAMS
 
 
+def cross_check(node: str, values: dict) -> None:
+    """The checks between a node's parameters (one entry per IMM model, ...) that its own
+    start would make, made before anything starts: the node module's check_parameters, where
+    it has one, on its defaults with `values` over them. Raises ParameterError."""
+    import importlib
+
+    module = importlib.import_module(PARAM_TABLES[node])
+    check = getattr(module, "check_parameters", None)
+    if check is not None:
+        check(values)
+
+
 def split_item(item: str, what: str = "-p"):
     """'NODE.NAME=VALUE' or 'NODE.NAME:=VALUE' -> (NODE, NAME, value text)."""
     eq = item.find("=")
@@ -213,6 +225,8 @@ def validate(cfg: dict) -> None:
             cfg["nodes"][node] = check_values(param_table(node), cfg["nodes"][node], f"{node}.")
         for node, values in node_parameters(cfg).items():
             check_values(param_table(node), values, f"{node}.")
+            if node in PARAM_TABLES:
+                cross_check(node, values)
     except ParameterError as exc:
         raise ConfigError(str(exc)) from None
 

@@ -96,8 +96,9 @@ estimator:
     imm_accel_noise_variances: [1e-05, 0.0001, 0.0001, 0.01, 0.01]  # imm: acceleration noise variance of each model (a steady leg, a left and a right coordinated turn, a manoeuvre, a heading change); across the course where imm_along_accel_noise_variances differs [m^2/s^4] (> 0, <= 10)
     imm_mean_sojourn: [100.0, 40.0, 40.0, 40.0, 40.0]  # imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt) [s] (> 0, <= 1000000)
     # basis: an AUV turns at constant speed; from a USV trailing it the FOA sees its speed, not
-    # its heading (docs/results.md)
-    imm_along_accel_noise_variances: [1e-05, 0.0001, 0.0001, 0.01, 1e-05]  # imm: acceleration noise variance of each model along its horizontal course and vertically, <= its imm_accel_noise_variances entry, which then acts across the course alone (equal entries: isotropic); cv_heading changes its heading at constant speed [m^2/s^4] (> 0, <= 10)
+    # its heading (README, known limits: benchmarks/bench_manoeuvre.py --variants
+    # imm,imm_isotropic)
+    imm_along_accel_noise_variances: [0.0, 0.0, 0.0, 0.0, 1e-05]  # imm: acceleration noise variance of each model along its horizontal course and vertically, <= its imm_accel_noise_variances entry, which then acts across the course alone (0: that model isotropic); cv_heading changes its heading at constant speed [m^2/s^4] (>= 0, <= 10)
     imm_model_names: ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading"]  # imm: name of each model (AuvStateEstimate.model_names, /diagnostics)
     imm_turn_rate_noises: [0.0, 5e-06, 5e-06, 0.0, 0.0]  # imm: turn-rate random-walk variance of each model (0: a constant-velocity model; > 0: a coordinated-turn model that estimates the AUV's turn rate) [rad^2/s^3] (>= 0, <= 1)
     imm_turn_rate_prior_means: [0.0, 0.03, -0.03, 0.0, 0.0]  # imm: turn rate each turn model starts a turn from (ignored for constant-velocity models; counter-clockwise positive) [rad/s] (>= -1, <= 1)

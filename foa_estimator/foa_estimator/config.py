@@ -110,8 +110,9 @@ class EstimatorConfig:
     imm_mean_sojourn: Tuple[float, ...] = (100.0, 40.0, 40.0, 40.0, 40.0)
     # sigma_u_a^2 of each model along its horizontal course and vertically [m^2/s^4], <= its
     # imm_accel_noise_variances entry, which then acts across the course alone (a heading
-    # change at constant speed; foa_model.compiled.cv_predict_heading); equal: isotropic; ()
-    # every model isotropic. cv_heading: an AUV turns at constant speed, and from a USV that
+    # change at constant speed; foa_model.compiled.cv_predict_heading); 0 (or equal to it):
+    # that model isotropic, so lowering a model's imm_accel_noise_variances entry needs no
+    # change here; () (the Python API only) every model isotropic. cv_heading: an AUV turns at constant speed, and from a USV that
     # trails it the FOA sees its speed, not its heading: the isotropic manoeuvre model predicts
     # the FOA more broadly than the data need, its likelihood loses to the steady model's through
     # a turn it cannot see, and the steady model's confident course hid 2 m/s velocity errors
@@ -119,7 +120,7 @@ class EstimatorConfig:
     # With cv_heading (README, known limits: benchmarks/bench_manoeuvre.py --variants
     # imm,imm_isotropic, seeds 100-115, 1800 s) fewer long runs of the gentle-turn cases fail
     # the NEES test; the turns a trailing USV cannot see (case 4) are not cured.
-    imm_along_accel_noise_variances: Tuple[float, ...] = (1e-5, 1e-4, 1e-4, 1e-2, 1e-5)
+    imm_along_accel_noise_variances: Tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1e-5)
     # Turn-rate noise of each model [rad^2/s^3]: 0 a constant-velocity model; > 0 a
     # nearly-coordinated-turn model that estimates the AUV's turn rate w (a random walk with
     # this variance per second; foa_model.compiled.ct_predict). 5e-6: w drifts by ~0.004
@@ -162,10 +163,11 @@ class EstimatorConfig:
                 raise ValueError("imm_accel_noise_variances and imm_mean_sojourn must be > 0")
             along = self.imm_along_accel_noise_variances
             if along and (len(along) != m or not all(
-                    math.isfinite(q) and 0 < q <= a for q, a in zip(along, self.imm_accel_noise_variances))):
-                raise ValueError("imm_along_accel_noise_variances needs one entry per model (or none: every model "
-                                 "isotropic), each > 0 and <= its imm_accel_noise_variances entry (which then acts "
-                                 f"across the course), got {list(along)} for {list(self.imm_accel_noise_variances)}")
+                    math.isfinite(q) and 0 <= q <= a for q, a in zip(along, self.imm_accel_noise_variances))):
+                raise ValueError(f"imm_along_accel_noise_variances needs one entry per model ({m}), each >= 0 and <= "
+                                 "its imm_accel_noise_variances entry, which then acts across the course (0: that "
+                                 f"model isotropic), got {list(along)} for imm_accel_noise_variances "
+                                 f"{list(self.imm_accel_noise_variances)}")
         if self.window_size < 6:
             raise ValueError(f"window_size must be >= 6 (6 unknowns), got {self.window_size}")
         for name in ("sound_speed", "search_radius", "search_grid_step", "covariance_inflation",

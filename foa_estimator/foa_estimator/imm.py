@@ -18,8 +18,10 @@ mode carrying model means x_i, covariances P_i and probabilities mu_i:
    likelihood of the FOA under the mixture (with one model: exactly the plain filter's);
 5. output: the moment-matched mean and covariance of the models.
 
-Models: constant velocity (a steady leg, a manoeuvre with more acceleration noise) and
-nearly-coordinated turns that estimate the turn rate w (compiled.ct_predict). Every model keeps
+Models: constant velocity (a steady leg, a manoeuvre with more acceleration noise, a heading
+change whose noise acts across the AUV's course alone: compiled.cv_predict_heading, the
+model's along_variances below its accel_variances) and nearly-coordinated turns that estimate
+the turn rate w (compiled.ct_predict; ct_predict_heading with the same split). Every model keeps
 the 7-state [x y z vx vy vz w], so mixing is plain moment matching; what a constant-velocity
 model hands turn model j when a turn starts is w = turn_rate_prior_means[j] +- turn_rate_prior_std
 (a left and a right turn model: the rate's sign need not be learnt from zero). The updaters
@@ -52,7 +54,7 @@ from foa_model import compiled
 @dataclass(frozen=True)
 class ImmMotion:
     names: tuple
-    accel_variances: np.ndarray   # (M,) on every axis [m^2/s^4]
+    accel_variances: np.ndarray   # (M,) [m^2/s^4] on every axis, or across the course where along_variances differs
     turn_rate_noises: np.ndarray  # (M,) [rad^2/s^3]: 0 constant velocity, > 0 a coordinated turn estimating w
     sojourn: np.ndarray           # (M,) mean time in each model [s]
     initial: np.ndarray           # (M,) start probabilities: the chain's stationary ones (∝ sojourn)
@@ -93,8 +95,10 @@ def _motion(config) -> ImmMotion:
                          np.ones(1), 0.03, np.zeros(1))
     sojourn = np.array(config.imm_mean_sojourn, dtype=float)
     accel = np.array(config.imm_accel_noise_variances, dtype=float)
+    # (0, or no list at all: isotropic, the model's accel_variances on every axis)
     along = np.array(config.imm_along_accel_noise_variances, dtype=float) if config.imm_along_accel_noise_variances \
-        else accel.copy()
+        else np.zeros_like(accel)
+    along = np.where(along > 0.0, along, accel)
     return ImmMotion(tuple(config.imm_model_names), accel,
                      np.array(config.imm_turn_rate_noises, dtype=float), sojourn, sojourn / sojourn.sum(),
                      float(config.imm_turn_rate_prior_std), np.array(config.imm_turn_rate_prior_means, dtype=float),
@@ -118,7 +122,9 @@ def mix_predict(means, covs, mu, sojourn, dt, accel_variances, turn_rate_noises,
                 along_variances):
     """Steps 1-3a on the models' 7-states [x y z vx vy vz w]: (c (M,), each model's mixed and
     predicted mean (M, 7) and covariance (M, 7, 7)). A turn model predicts with its own w
-    (compiled.ct_predict); a constant-velocity model's six states are a CV prediction and its
+    (compiled.ct_predict); a constant-velocity model's six states are a CV prediction (its
+    acceleration noise across its course alone where along_variances[j] < accel_variances[j]:
+    compiled.cv_predict_heading, ct_predict_heading for a turn model) and its
     w is reset to 0 +- the turn-rate prior (it says "no turn"; what it hands a turn model at the
     next mixing is an unknown rate of that spread)."""
     m = means.shape[0]

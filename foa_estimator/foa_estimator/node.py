@@ -81,7 +81,7 @@ PARAMS = (
     Param("motion_model", "imm", "motion model of the filter: cv (one constant-velocity model, accel_noise_variance) or imm (interacting multiple model: steady constant velocity, a left and a right coordinated turn estimating their turn rate, a manoeuvre, a heading change)", choices=MOTION_MODELS, basis="measured on foreign bags (benchmarks/compare_motion_models.py, 15 straight-leg bags): imm's second-half RMSE is 0.6-1.4 x the posterior CRLB, cv's (1e-4) 1.0-8.4 x; a real AUV's noise is unknown, the steady/manoeuvre pair covers both"),
     Param("imm_accel_noise_variances", [1e-5, 1e-4, 1e-4, 1e-2, 1e-2], "imm: acceleration noise variance of each model (a steady leg, a left and a right coordinated turn, a manoeuvre, a heading change); across the course where imm_along_accel_noise_variances differs", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1),
     Param("imm_mean_sojourn", [100.0, 40.0, 40.0, 40.0, 40.0], "imm: mean time the AUV stays in each model (stay probability exp(-dt/sojourn) over an elapsed dt)", "s", low=0.0, high=1e6, low_exclusive=True, min_length=1),
-    Param("imm_along_accel_noise_variances", [1e-5, 1e-4, 1e-4, 1e-2, 1e-5], "imm: acceleration noise variance of each model along its horizontal course and vertically, <= its imm_accel_noise_variances entry, which then acts across the course alone (equal entries: isotropic); cv_heading changes its heading at constant speed", "m^2/s^4", low=0.0, high=10.0, low_exclusive=True, min_length=1, basis="an AUV turns at constant speed; from a USV trailing it the FOA sees its speed, not its heading (docs/results.md)"),
+    Param("imm_along_accel_noise_variances", [0.0, 0.0, 0.0, 0.0, 1e-5], "imm: acceleration noise variance of each model along its horizontal course and vertically, <= its imm_accel_noise_variances entry, which then acts across the course alone (0: that model isotropic); cv_heading changes its heading at constant speed", "m^2/s^4", low=0.0, high=10.0, min_length=1, basis="an AUV turns at constant speed; from a USV trailing it the FOA sees its speed, not its heading (README, known limits: benchmarks/bench_manoeuvre.py --variants imm,imm_isotropic)"),
     Param("imm_model_names", ["cv_steady", "turn_left", "turn_right", "cv_manoeuvre", "cv_heading"], "imm: name of each model (AuvStateEstimate.model_names, /diagnostics)", min_length=1),
     Param("imm_turn_rate_noises", [0.0, 5e-6, 5e-6, 0.0, 0.0], "imm: turn-rate random-walk variance of each model (0: a constant-velocity model; > 0: a coordinated-turn model that estimates the AUV's turn rate)", "rad^2/s^3", low=0.0, high=1.0, min_length=1),
     Param("imm_turn_rate_prior_means", [0.0, 0.03, -0.03, 0.0, 0.0], "imm: turn rate each turn model starts a turn from (ignored for constant-velocity models; counter-clockwise positive)", "rad/s", low=-1.0, high=1.0, min_length=1),
@@ -118,6 +118,15 @@ def config_from_params(p) -> EstimatorConfig:
     except ValueError as exc:
         raise ParameterError(f"estimator parameters refused: {exc}") from exc
     return config
+
+
+def check_parameters(values: dict) -> None:
+    """The checks config_from_params makes at the node's start (between parameters: one entry
+    per IMM model, ...), on the defaults with `values` over them, for a caller that wants them
+    before anything starts (foa run, foa replay). Raises ParameterError."""
+    p = {param.name: param.default for param in PARAMS}
+    p.update(values)
+    config_from_params(p)
 
 
 class EstimatorNode(Node):
