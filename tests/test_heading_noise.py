@@ -115,10 +115,11 @@ def test_a_zero_entry_follows_its_model_s_accel_noise():
     assert mot.along_variances[3] == 5e-3 and mot.along_variances[4] == 1e-5
 
 
-def test_the_batch_hand_over_seeds_the_heading_model_with_its_own_split_noise():
+def test_the_batch_hand_over_seeds_the_heading_model_on_every_axis():
     """At the end of the batch phase each model starts from the fit plus the process noise the
-    batch's span adds at its own motion (FoaTracker._seed_models): for cv_heading across the
-    course only; for the isotropic models exactly the accumulated eq.-6 noise."""
+    batch's span adds at its imm_accel_noise_variances entry (FoaTracker._seed_models), on
+    every axis for cv_heading too (its split is for its predictions; seeded split, a diving
+    foreign AUV was never covered: FoaTracker._model_batch_noises says so)."""
     from foa_estimator import FoaTracker
     from foa_model.motion import accumulated_process_noise
 
@@ -126,21 +127,7 @@ def test_the_batch_hand_over_seeds_the_heading_model_with_its_own_split_noise():
     tracker = FoaTracker(cfg)
     mot = imm.motion(cfg)
     times = np.arange(0.0, 36.0, 3.0)
-    noises = {j: (across, along, kernel) for j, across, along, kernel in tracker._model_batch_noises(times)}
-    x, _ = _state(0.9)
+    noises = dict(tracker._model_batch_noises(times))
     heading = mot.names.index("cv_heading")
-    manoeuvre = mot.names.index("cv_manoeuvre")
-    iso = tracker._batch_noise(x, *noises[manoeuvre])
-    np.testing.assert_allclose(iso, accumulated_process_noise(times, mot.accel_variances[manoeuvre] - 1e-6),
+    np.testing.assert_allclose(noises[heading], accumulated_process_noise(times, mot.accel_variances[heading] - 1e-6),
                                rtol=1e-12, atol=1e-15)
-    split = tracker._batch_noise(x, *noises[heading])
-    t = np.array([math.cos(0.9), math.sin(0.9)])
-    n = np.array([-t[1], t[0]])
-    along = accumulated_process_noise(times, mot.along_variances[heading] - 1e-6)
-    across = accumulated_process_noise(times, mot.accel_variances[heading] - 1e-6)
-    for block in ((0, 0), (0, 3), (3, 3)):
-        r, c = block
-        assert n @ split[r:r + 2, c:c + 2] @ n == pytest.approx(across[r, c], rel=1e-12)
-        assert t @ split[r:r + 2, c:c + 2] @ t == pytest.approx(along[r, c], rel=1e-12)
-        assert split[r + 2, c + 2] == pytest.approx(along[r + 2, c + 2], rel=1e-12)
-    assert np.all(np.linalg.eigvalsh(split) >= -1e-12)

@@ -28,10 +28,10 @@ def test_integer_literal_for_a_double_is_converted():
 
 def test_exponent_literals_are_numbers_in_lists_too():
     # YAML 1.1 reads 1e-5 as a string; on the command line it is a number, alone or in a list.
-    cfg = runconfig.apply_overrides(runconfig.load(), ["estimator.imm_accel_noise_variances=[1e-5,2e-4,1e-2]",
-                                                       "estimator.imm_model_names=[a,b,c]"])
-    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 2e-4, 1e-2]
-    assert cfg["nodes"]["estimator"]["imm_model_names"] == ["a", "b", "c"]
+    cfg = runconfig.apply_overrides(runconfig.load(), ["estimator.imm_accel_noise_variances=[1e-5,2e-4,1e-4,1e-2,2e-2]",
+                                                       "estimator.imm_model_names=[a,b,c,d,e]"])
+    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 2e-4, 1e-4, 1e-2, 2e-2]
+    assert cfg["nodes"]["estimator"]["imm_model_names"] == ["a", "b", "c", "d", "e"]
 
 
 @pytest.mark.parametrize("item, suggestion", [
@@ -85,6 +85,6 @@ def test_exponent_literals_from_yaml_files_are_numbers():
     assert coerce(spec["imm_accel_noise_variances"], ["1e-05", 0.0001, "1e-4", 0.01]) == [1e-5, 1e-4, 1e-4, 1e-2]
     assert coerce(spec["accel_noise_variance"], "1e-05") == 1e-5
     cfg = runconfig.load()
-    cfg["nodes"]["estimator"]["imm_accel_noise_variances"] = ["1e-05", "1e-4", "1e-4", "1e-2"]
+    cfg["nodes"]["estimator"]["imm_accel_noise_variances"] = ["1e-05", "1e-4", "1e-4", "1e-2", "1e-2"]
     runconfig.validate(cfg)
-    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 1e-4, 1e-4, 1e-2]
+    assert cfg["nodes"]["estimator"]["imm_accel_noise_variances"] == [1e-5, 1e-4, 1e-4, 1e-2, 1e-2]

@@ -795,47 +795,26 @@ class FoaTracker:
         return [self._seed_models(h, noises) for h in hyps]
 
     def _model_batch_noises(self, times) -> list:
-        """[(model index, across-course extra, along-course extra, the (2, 2) [pp, pv; vp, vv]
-        kernel of the batch's accumulated process noise per unit acceleration variance)] for the
-        models noisier than the fit: the process noise the batch's span adds at that model's
-        acceleration noise beyond the fit's own is kernel (x) (across n n' + along (t t' + z z'))
-        on a mode of course t (isotropic where both extras are equal). One per batch, shared by
-        its hypotheses (the course is each mode's own: _batch_noise)."""
+        """[(model index, the process noise the batch's span adds at that model's acceleration
+        noise beyond the fit's own)] for the models noisier than the fit: one per batch, shared
+        by its hypotheses. On every axis, cv_heading's too: its split (noise across the course
+        alone) is for its predictions. Seeded split as well, a foreign bag of a diving AUV
+        (tests/test_estimator_foreign.py, diving_auv_overhead) was never covered, and the
+        closed loop's case-2 MAS moved from 2.35 to 2.53 m/s (session 18)."""
         mot = imm.motion(self.config)
-        unit = accumulated_process_noise(times, 1.0)
-        kernel = np.array([[unit[0, 0], unit[0, 3]], [unit[3, 0], unit[3, 3]]])
-        out = []
-        for j in range(mot.size):
-            across = max(float(mot.accel_variances[j]) - self.config.init_accel_variance, 0.0)
-            along = max(float(mot.along_variances[j]) - self.config.init_accel_variance, 0.0)
-            if across > 0.0 or along > 0.0:
-                out.append((j, across, along, kernel))
-        return out
-
-    @staticmethod
-    def _batch_noise(x, across, along, kernel) -> np.ndarray:
-        """The (6, 6) process noise of one _model_batch_noises entry on a mode at state x."""
-        axes = np.diag([along, along, along])
-        speed = math.hypot(x[3], x[4])
-        if across != along:
-            if speed < 0.1:
-                # (the course undefined: across on both horizontal axes, as cv_predict_heading)
-                axes[:2, :2] = across * np.eye(2)
-            else:
-                n = np.array([-x[4], x[3]]) / speed
-                axes[:2, :2] += (across - along) * np.outer(n, n)
-        return np.kron(kernel, axes)
+        extras = [(j, float(mot.accel_variances[j]) - self.config.init_accel_variance) for j in range(mot.size)]
+        return [(j, accumulated_process_noise(times, extra)) for j, extra in extras if extra > 0.0]
 
     def _seed_models(self, h: GaussianHypothesis, noises) -> GaussianHypothesis:
         """In the batch phase and at its end: the IMM's models start from the batch fit, each
-        with the covariance of its own motion (the fit's, plus its entry of noises,
+        with the covariance of its own motion (the fit's, plus its entry of noises, on every axis:
         _model_batch_noises): a manoeuvre model says the AUV may have manoeuvred during the
         batch, which a fit at the steady noise cannot see. The mode's (x, P) is their moment
         match."""
         means, covs, mu = imm._models_of(h, imm.motion(self.config))
         means, covs = means.copy(), covs.copy()
-        for j, across, along, kernel in noises:
-            covs[j, :6, :6] += self._batch_noise(h.x, across, along, kernel)
+        for j, noise in noises:
+            covs[j, :6, :6] += noise
         x, P = imm.combine(means[:, :6].copy(), covs[:, :6, :6].copy(), mu)
         return replace(h, x=x, P=P, model_means=means, model_covariances=covs,
                        model_probabilities=tuple(float(m) for m in mu), model_anchor=(x, P))
