@@ -211,6 +211,16 @@ def joseph_update(x, P, innovation, h, R):
     return x_new, P_new, S
 
 
+@njit(cache=True, inline="always")
+def white_acceleration_terms(variance, dt):
+    """The eq.-6 process noise of a white acceleration of `variance` over dt (any sign), per
+    axis: (position, position-velocity, velocity) entries, variance * (|dt|^4/4, |dt|^3/2,
+    |dt|^2). The one place the discretisation is written for the compiled predictions (the
+    estimator's and the planner's)."""
+    a = abs(dt)
+    return variance * a ** 4 / 4.0, variance * a ** 3 / 2.0, variance * a ** 2
+
+
 @njit(cache=True)
 def cv_predict(x, P, dt, accel_variance):
     """Constant-velocity prediction over dt: Phi x, Phi P Phi' + Q (eq. 6 with |dt|)."""
@@ -226,10 +236,7 @@ def cv_predict(x, P, dt, accel_variance):
             P_new[i, 3 + j] = pv + dt * vv
             P_new[3 + i, j] = vp + dt * vv
             P_new[3 + i, 3 + j] = vv
-    a = abs(dt)
-    q_pp = accel_variance * a ** 4 / 4.0
-    q_pv = accel_variance * a ** 3 / 2.0
-    q_vv = accel_variance * a ** 2
+    q_pp, q_pv, q_vv = white_acceleration_terms(accel_variance, dt)
     for i in range(3):
         P_new[i, i] += q_pp
         P_new[i, 3 + i] += q_pv
@@ -249,10 +256,7 @@ def add_across_course_noise(P, vx, vy, dt, extra_variance):
     else:
         nx, ny = -vy / speed, vx / speed
         u = np.array([[nx * nx, nx * ny], [nx * ny, ny * ny]])
-    a = abs(dt)
-    q_pp = extra_variance * a ** 4 / 4.0
-    q_pv = extra_variance * a ** 3 / 2.0
-    q_vv = extra_variance * a ** 2
+    q_pp, q_pv, q_vv = white_acceleration_terms(extra_variance, dt)
     for i in range(2):
         for j in range(2):
             P[i, j] += q_pp * u[i, j]
@@ -332,16 +336,13 @@ def ct_predict(x, P, dt, accel_variance, turn_rate_variance):
                 acc += FP[i, k] * F[j, k]
             P_new[i, j] = acc
             P_new[j, i] = acc
-    q = abs(dt)
-    q_pp = accel_variance * q ** 4 / 4.0
-    q_pv = accel_variance * q ** 3 / 2.0
-    q_vv = accel_variance * q ** 2
+    q_pp, q_pv, q_vv = white_acceleration_terms(accel_variance, dt)
     for i in range(3):
         P_new[i, i] += q_pp
         P_new[i, 3 + i] += q_pv
         P_new[3 + i, i] += q_pv
         P_new[3 + i, 3 + i] += q_vv
-    P_new[6, 6] += turn_rate_variance * q
+    P_new[6, 6] += turn_rate_variance * abs(dt)
     return x_new, P_new
 
 

@@ -151,10 +151,7 @@ def predict_covariance(P, dt, turn_rate, accel_variance, T):
         P[i, 3] = c * T[i, 3] - s * T[i, 4]
         P[i, 4] = s * T[i, 3] + c * T[i, 4]
         P[i, 5] = T[i, 5]
-    q = abs(dt)
-    q_pp = accel_variance * q ** 4 / 4.0
-    q_pv = accel_variance * q ** 3 / 2.0
-    q_vv = accel_variance * q ** 2
+    q_pp, q_pv, q_vv = model.white_acceleration_terms(accel_variance, dt)
     for i in range(3):
         P[i, i] += q_pp
         P[i, 3 + i] += q_pv
