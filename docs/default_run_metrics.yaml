@@ -22,8 +22,8 @@ metrics:
   sse_velocity: 1.9340033454070766
 steps: 201
 sim_time: 600.0
-wall_time: 9.531214144000842
-real_time_factor: 62.95105649028496
+wall_time: 10.485360053997283
+real_time_factor: 57.22264156024522
 interrupted: false
 recording:
   recorded:

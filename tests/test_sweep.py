@@ -63,7 +63,7 @@ def test_sweep_killed_and_resumed_equals_uninterrupted_dask_sweep(tmp_path):
                             timeout=120)
     assert report.returncode == 0, report.stderr
     text = page.read_text()
-    assert "Monte Carlo size: E = 4 runs per cell, 2 cells." in text
+    assert "Monte Carlo size: E = 4 runs per cell, 2 cells, seeds 1000-1003." in text
     assert "| case1 |" in text and "LinearFollow" in text and "Straight" in text
     assert (page.parent / "figures" / "fig8_rmse.png").exists()
 
@@ -97,6 +97,31 @@ def test_factor_plan_and_refusals():
     with pytest.raises(ValueError, match="unknown factors"):
         sweep.build_plan("factors", factors=["salinity"])
     # (`foa sweep -p run.seed=-1` and the other refusals of the command: tests/test_bad_input.py)
+
+
+def test_a_study_runs_from_its_first_seed_paired_across_cells(tmp_path):
+    """sweep.yaml's first_seed moves a study's seeds (the trajectories study runs on seeds no
+    session tuned on); every cell of the study gets the same seeds; the other studies keep 0."""
+    import yaml
+    spec = yaml.safe_load(sweep.default_sweep_path().read_text())
+    spec["trajectories"]["first_seed"] = 7
+    spec["estimators"].pop("first_seed", None)
+    cfg = tmp_path / "sweep.yaml"
+    cfg.write_text(yaml.safe_dump(spec))
+    tasks = sweep.build_plan("trajectories", runs=3, cases=["case1", "case4"], modes=["optimized", "straight"],
+                             duration=9, sweep_config=str(cfg))
+    by_cell = {}
+    for t in tasks:
+        by_cell.setdefault(t.cell, []).append(t.seed)
+        assert f"run.seed={t.seed}" in t.overrides
+    assert len(by_cell) == 4 and all(seeds == [7, 8, 9] for seeds in by_cell.values()), by_cell
+    assert [t.seed for t in sweep.build_plan("estimators", runs=2, cases=["case1"], duration=9,
+                                             sweep_config=str(cfg))] == [0, 1, 0, 1]
+    spec["trajectories"]["first_seed"] = -1
+    cfg.write_text(yaml.safe_dump(spec))
+    with pytest.raises(ValueError, match="first_seed"):
+        sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9,
+                         sweep_config=str(cfg))
 
 
 def test_planner_cost_comparison_is_planned_swept_and_reported(tmp_path):

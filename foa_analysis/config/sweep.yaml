@@ -4,7 +4,8 @@
 # and extendable.
 duration: 300.0             # sim time per run [s] (the run config's 600 s halved to fit the study in ~an hour)
 trajectories:               # section 5.1: cases x trajectories
-  runs: 16                  # Monte Carlo runs per cell E (seeds 0..15, paired across trajectories)
+  runs: 32                  # Monte Carlo runs per cell E (paired across trajectories by seed)
+  first_seed: 1000          # seeds first_seed .. first_seed + runs - 1 (1000-1031): seeds no session ran while the models and the planner were chosen (those used 0-15, 100-123 and 300-320), as issue 11 asks (every study: 0 where unset)
   cases: [case1, case2, case3, case4, case5]
   modes: [optimized, straight, linear_follow, sin_follow_1, sin_follow_2, sin_follow_3]
 factors:                    # section 5.2: one factor at a time, optimized trajectory, all cases

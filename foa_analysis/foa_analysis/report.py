@@ -63,6 +63,18 @@ def _paired_p(optimized, baseline) -> float:
     return float(stats.wilcoxon(d, alternative="less").pvalue)
 
 
+def _seed_ranges(seeds) -> str:
+    """'1000-1031' (or '0-3, 7' for seeds with gaps)."""
+    parts, start = [], None
+    for k, s in enumerate(seeds):
+        if start is None:
+            start = s
+        if k + 1 == len(seeds) or seeds[k + 1] != s + 1:
+            parts.append(str(start) if start == s else f"{start}-{s}")
+            start = None
+    return ", ".join(parts) or "none"
+
+
 def build(sweep_dir, out_path, figures_dir=None) -> str:
     sweep_dir = pathlib.Path(sweep_dir)
     out_path = pathlib.Path(out_path)
@@ -73,7 +85,8 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
              "`runs.csv`; every number below "
              "comes from it. Runs use the fast path (the same node code as the ROS graph, without DDS; "
              "tests/test_fast_path.py shows both give identical messages). Each run: "
-             "foa_bringup/config/run.yaml with the cell's settings, seed e = 0..E-1; sweep settings in "
+             "foa_bringup/config/run.yaml with the cell's settings and a seed (each study's first_seed and "
+             "runs: E seeds from first_seed on); sweep settings in "
              "foa_analysis/config/sweep.yaml. RMSE pools the squared errors of every estimate of every run "
              "of a cell (from the first estimate on); MAS/MATR are the USV's (eqs. 23-24).", ""]
     figures_dir = pathlib.Path(figures_dir) if figures_dir else out_path.parent / "figures"
@@ -89,8 +102,10 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
         cases = sorted({c for c, _ in cells})
         modes = [m for m in MODE_LABELS if any(k[1] == m for k in cells)]
         runs = sorted({v["runs"] for v in cells.values()})
+        seeds = sorted({int(r["seed"]) for _, rows in tabs.get("trajectories", []) for r in rows})
         lines += ["## Section 5.1: five cases x six trajectories", "",
-                  f"Monte Carlo size: E = {', '.join(map(str, runs))} runs per cell, {len(cells)} cells.", "",
+                  f"Monte Carlo size: E = {', '.join(map(str, runs))} runs per cell, {len(cells)} cells, seeds "
+                  f"{_seed_ranges(seeds)}.", "",
                   "Position RMSE [m] / velocity RMSE [m/s] (divergence fraction in brackets where > 0):", "",
                   "| case | " + " | ".join(MODE_LABELS[m] for m in modes) + " |",
                   "|---|" + "---|" * len(modes)]

@@ -77,7 +77,12 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
     tasks = []
 
     def add(study_name, cell, case, mode, method, factor, value, extra, n):
-        for seed in range(n):
+        # Seeds first_seed .. first_seed + n - 1 (sweep.yaml, per study; 0 where unset): the
+        # same seeds in every cell of a study, so its cells are paired by seed.
+        first = int(spec[study_name].get("first_seed", 0))
+        if first < 0:
+            raise ValueError(f"sweep config {study_name}.first_seed {first}: must be >= 0")
+        for seed in range(first, first + n):
             tasks.append(RunTask(study_name, cell, case, mode, method, factor, str(value), seed,
                                  tuple(base + [f"run.case={case}", f"run.mode={mode}",
                                                f"run.estimator_method={method}", f"run.seed={seed}"] + extra),
