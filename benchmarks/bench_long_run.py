@@ -15,7 +15,7 @@ and the median horizontal USV-AUV separation (truths) over the last hour (or the
 shorter run), and the AUV truth's depth range (its autopilot holds the case's depth:
 docs/simulator.md). Then per case and mode the count diverged and the separation range, and the total
 (issue target: 0 diverged of 5 cases x 5 following modes x 4 seeds at 2 h). The default seeds
-(100-103) are not seeds any default was tuned on (the study runs seeds 0..E-1).
+(100-103) are not seeds any default was tuned on (the study's section 5.1 runs seeds 1000-1031, its other studies from 0: sweep.yaml's first_seed).
 """
 
 import argparse

@@ -117,11 +117,54 @@ def test_a_study_runs_from_its_first_seed_paired_across_cells(tmp_path):
     assert len(by_cell) == 4 and all(seeds == [7, 8, 9] for seeds in by_cell.values()), by_cell
     assert [t.seed for t in sweep.build_plan("estimators", runs=2, cases=["case1"], duration=9,
                                              sweep_config=str(cfg))] == [0, 1, 0, 1]
-    spec["trajectories"]["first_seed"] = -1
+    for bad in (-1, 2.5, True, None, "7", "abc"):
+        spec["trajectories"]["first_seed"] = bad
+        cfg.write_text(yaml.safe_dump(spec))
+        with pytest.raises(ValueError, match="first_seed"):
+            sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9,
+                             sweep_config=str(cfg))
+    spec["trajectories"]["first_seed"] = 0
+    spec["trajectories"]["first-seed"] = 5      # misspelt: refused, not ignored
     cfg.write_text(yaml.safe_dump(spec))
-    with pytest.raises(ValueError, match="first_seed"):
+    with pytest.raises(ValueError, match="unknown key.*first-seed"):
         sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], duration=9,
                          sweep_config=str(cfg))
+
+
+def test_moved_seeds_are_neither_counted_nor_reported(tmp_path):
+    """A folder swept on seeds 5-6, then resumed after first_seed moved to 1000: the old runs
+    do not make the new sweep look complete (the review's `foa report` wrote conclusions from 1
+    of 4 planned runs, cells unpaired), and the report pools the new seeds only."""
+    import yaml
+    spec = yaml.safe_load(sweep.default_sweep_path().read_text())
+    out, page, cfg = tmp_path / "moved", tmp_path / "results.md", tmp_path / "sweep.yaml"
+    grid = ["--study", "trajectories", "--cases", "case1", "--modes", "straight", "linear_follow", "--runs", "2",
+            "--duration", "30", "--no-progress", "--no-figures", "--sweep-config", str(cfg)]
+
+    def sweep_with(first, *extra):
+        spec["trajectories"]["first_seed"] = first
+        cfg.write_text(yaml.safe_dump(spec))
+        return subprocess.run(["foa", "sweep", "--out", str(out), *grid, *extra], capture_output=True, text=True,
+                              timeout=300)
+
+    def report():
+        return subprocess.run(["foa", "report", str(out), "--out", str(page)], capture_output=True, text=True,
+                              timeout=120)
+
+    first = sweep_with(5)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert sorted({int(r["seed"]) for r in sweep.read_rows(out / "runs.csv")}) == [5, 6]
+    partial = sweep_with(1000, "--limit", "1")
+    assert partial.returncode == 0, partial.stdout + partial.stderr
+    refused = report()
+    assert refused.returncode != 0 and "1 of 4 planned runs" in refused.stderr, refused.stdout + refused.stderr
+    done = sweep_with(1000)
+    assert done.returncode == 0 and "(1 already there)" in done.stdout, done.stdout + done.stderr
+    written = report()
+    assert written.returncode == 0, written.stderr
+    assert "4 runs in" in written.stderr and "left out" in written.stderr, written.stderr
+    assert "E = 2 runs per cell, 2 cells, seeds 1000-1001." in page.read_text()
+    assert all(int(r["seed"]) >= 1000 for _, rows in sweep.tables_of(out)["trajectories"] for r in rows)
 
 
 def test_planner_cost_comparison_is_planned_swept_and_reported(tmp_path):

@@ -1,7 +1,9 @@
 # Defaults of `foa sweep` (the study of the paper's sections 5.1 and 5.2, plus our estimator
 # comparison). Every run is the run config (foa_bringup/config/run.yaml) with the cell's
-# settings on top; run e of a cell uses seed e (e = 0 .. runs-1), so a cell is reproducible
-# and extendable.
+# settings on top; the runs of a cell use seeds first_seed .. first_seed + runs - 1 (a study's
+# first_seed, 0 where unset), the same in every cell of the study, so a cell is reproducible,
+# paired by seed with the others, and extendable. `foa sweep --sweep-config FILE` reads another
+# file of this form.
 duration: 300.0             # sim time per run [s] (the run config's 600 s halved to fit the study in ~an hour)
 trajectories:               # section 5.1: cases x trajectories
   runs: 32                  # Monte Carlo runs per cell E (paired across trajectories by seed)

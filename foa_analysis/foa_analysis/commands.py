@@ -41,7 +41,7 @@ def add_plot(sub) -> None:
 def add_sweep(sub) -> None:
     """`foa sweep --out DIR`."""
     swp = sub.add_parser("sweep", help="the paper's study (sections 5.1, 5.2) on the fast path",
-                         description="Monte Carlo runs (seeds 0..E-1 per cell) on the fast path, in parallel, "
+                         description="Monte Carlo runs (E seeds per cell from the study's first_seed, sweep.yaml) on the fast path, in parallel, "
                                      "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
     swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
     swp.add_argument("--study", choices=("all", "trajectories", "factors", "estimators", "planner_costs"), default="all",
@@ -54,7 +54,9 @@ def add_sweep(sub) -> None:
     swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
     swp.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml (as foa run --config); "
                                       "each run's duration, seed, case, mode and method are the sweep's (sweep.yaml, "
-                                      "--duration, seeds 0..E-1), whatever the file says")
+                                      "--duration, seeds), whatever the file says")
+    swp.add_argument("--sweep-config", help="sweep settings YAML instead of foa_analysis/config/sweep.yaml (its "
+                                            "form: studies, runs, first_seed, cases, modes, factor sweeps)")
     swp.add_argument("--workers", type=int, default=1, help="local worker processes")
     swp.add_argument("--scheduler", help="Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     swp.add_argument("--limit", type=int, help="stop after this many new runs (then resume later)")
@@ -189,6 +191,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    import yaml
+
     from foa_analysis import sweep
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -199,8 +203,8 @@ def cmd_sweep(args) -> int:
     try:
         plan = sweep.build_plan(args.study, runs=args.runs, cases=args.cases, modes=args.modes,
                                 factors=args.factors, overrides=args.set, duration=args.duration,
-                                config=args.config)
-    except (ValueError, KeyError) as exc:
+                                config=args.config, sweep_config=args.sweep_config)
+    except (ValueError, KeyError, OSError, yaml.YAMLError) as exc:
         print(f"foa sweep: {exc}", file=sys.stderr)
         return 2
     from foa_common.isolation import IsolationError
@@ -233,7 +237,7 @@ def cmd_report(args) -> int:
     import pathlib
 
     from foa_analysis import report
-    from foa_analysis.sweep import completeness
+    from foa_analysis.sweep import completeness, unplanned_runs
 
     if not (pathlib.Path(args.sweep) / "runs.csv").exists():
         raise BadInput(f"{args.sweep} has no runs.csv (run foa sweep first)")
@@ -246,5 +250,9 @@ def cmd_report(args) -> int:
                        "are written (run the same foa sweep command again to finish it)")
     out = args.out if args.out is not None else str(pathlib.Path(args.sweep) / "results.md")
     report.build(args.sweep, out)
+    left = unplanned_runs(args.sweep)
+    if left:
+        print(f"foa report: {left} runs in {args.sweep}/runs.csv are of seeds their cells were not last swept with "
+              "(sweep.yaml's first_seed changed since): left out", file=sys.stderr)
     print(f"wrote {out}")
     return 0

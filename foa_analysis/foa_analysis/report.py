@@ -176,9 +176,12 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
                       "", "| case | " + " | ".join(MODE_LABELS[m] for m in modes if m != "optimized") + " |",
                       "|---|" + "---|" * (len(modes) - 1)]
             verdicts = []
+            # Bonferroni over every test of the table (cases x baselines): how many still hold.
+            tests = len(cases) * (len(modes) - 1)
+            corrected = []
             for case in cases:
                 opt = per_seed.get((case, "optimized"), {})
-                cells_, significant, baselines = [], 0, 0
+                cells_, significant, baselines, strict = [], 0, 0, 0
                 for mode in modes:
                     if mode == "optimized":
                         continue
@@ -188,13 +191,17 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
                     p = _paired_p([opt[k] for k in common], [other[k] for k in common])
                     baselines += 1
                     significant += int(p < 0.05)
-                    cells_.append(f"{wins}/{len(common)} (p = {_fmt(p, 3)})")
+                    strict += int(p < 0.05 / max(tests, 1))
+                    cells_.append(f"{wins}/{len(common)} (p = {_fmt(p, 4)})")
                 lines.append(f"| {case} | " + " | ".join(cells_) + " |")
+                corrected.append(f"{case} {strict} of {baselines}")
                 best = best_pos[case] == "optimized"
                 verdicts.append(f"{case}: optimized {'has' if best else 'does not have'} the lowest pooled position "
                                 f"RMSE (lowest: {MODE_LABELS[best_pos[case]]}); significantly (p < 0.05) below "
                                 f"{significant} of {baselines} baselines")
-            lines += ["", "Case by case: " + "; ".join(verdicts) + "."]
+            lines += ["", "Case by case: " + "; ".join(verdicts) + ".", "",
+                      f"With a Bonferroni correction for the table's {tests} tests (p < {0.05 / max(tests, 1):.4g}), "
+                      "the baselines the optimized trajectory is still significantly below: " + ", ".join(corrected) + "."]
         lines += ["", "The divergence fractions count runs whose 6-dof NEES stayed above its 99.9 % bound for 5 "
                   "estimates in a row, or whose final error exceeded the run config's divergence_error. Where a "
                   "trajectory is not best, the paired counts and p-values above say how sure the ordering is; "

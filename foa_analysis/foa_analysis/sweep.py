@@ -56,6 +56,13 @@ def default_sweep_path() -> pathlib.Path:
         return pathlib.Path(__file__).resolve().parents[1] / "config" / "sweep.yaml"
 
 
+# The keys each study's section of sweep.yaml may hold (a misspelt one, first-seed, is refused).
+SECTION_KEYS = {"trajectories": {"runs", "first_seed", "cases", "modes"},
+                "factors": {"runs", "first_seed", "mode", "cases", "sweeps"},
+                "estimators": {"runs", "first_seed", "mode", "cases", "methods"},
+                "planner_costs": {"runs", "first_seed", "mode", "cases", "costs"}}
+
+
 def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
                config=None, sweep_config=None):
     """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', 'planner_costs'
@@ -70,6 +77,11 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
             if value not in known:
                 raise ValueError(f"{option}: unknown {name} {value!r}{nearest(value, known)} (known: {', '.join(known)})")
     spec = yaml.safe_load(pathlib.Path(sweep_config or default_sweep_path()).read_text())
+    for name, known in SECTION_KEYS.items():
+        unknown = sorted(set(spec.get(name) or {}) - known)
+        if unknown:
+            raise ValueError(f"sweep config {name}: unknown key(s) {', '.join(map(str, unknown))} "
+                             f"(known: {', '.join(sorted(known))})")
     base = list(overrides or []) + [f"run.duration={spec['duration'] if duration is None else duration}"]
     config_path = str(config or runconfig.default_config_path())
     runconfig.apply_overrides(runconfig.load(config_path), base)    # refuse bad overrides now
@@ -79,9 +91,9 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
     def add(study_name, cell, case, mode, method, factor, value, extra, n):
         # Seeds first_seed .. first_seed + n - 1 (sweep.yaml, per study; 0 where unset): the
         # same seeds in every cell of a study, so its cells are paired by seed.
-        first = int(spec[study_name].get("first_seed", 0))
-        if first < 0:
-            raise ValueError(f"sweep config {study_name}.first_seed {first}: must be >= 0")
+        first = spec[study_name].get("first_seed", 0)
+        if isinstance(first, bool) or not isinstance(first, int) or first < 0:
+            raise ValueError(f"sweep config {study_name}.first_seed {first!r}: must be an integer >= 0")
         for seed in range(first, first + n):
             tasks.append(RunTask(study_name, cell, case, mode, method, factor, str(value), seed,
                                  tuple(base + [f"run.case={case}", f"run.mode={mode}",
@@ -193,8 +205,24 @@ def completeness(out) -> tuple:
         return len(rows), None
     plan = yaml.safe_load(plan_path.read_text()) or {}
     cells = set(plan.get("cells") or [])
-    done = sum(1 for r in rows if f"{r['study']}:{r['cell']}" in cells) if cells else len(rows)
+    done = sum(1 for r in rows if f"{r['study']}:{r['cell']}" in cells and _planned(plan, r)) if cells else len(rows)
     return done, int(plan.get("runs", 0))
+
+
+def unplanned_runs(out) -> int:
+    """Runs in OUT/runs.csv whose seed is not one their cell was last swept with (left out of
+    the tables and the report)."""
+    out = pathlib.Path(out)
+    plan_path = out / "plan.yaml"
+    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
+    return sum(not _planned(plan, r) for r in read_rows(out / "runs.csv"))
+
+
+def _planned(plan: dict, row) -> bool:
+    """Whether a runs.csv row's seed is one its cell was last swept with (plan.yaml's seeds; a
+    cell without an entry, a folder swept before they were recorded: every seed)."""
+    seeds = (plan.get("seeds") or {}).get(f"{row['study']}:{row['cell']}")
+    return seeds is None or int(row["seed"]) in set(seeds)
 
 
 class SweepConflict(ValueError):
@@ -249,11 +277,13 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, 
     out = pathlib.Path(out)
     settings = _cell_settings(tasks)
     plan_path = out / "plan.yaml"
-    kept = {}
+    kept, kept_seeds = {}, {}
     if plan_path.exists():
         # A resumed sweep takes the runs already there: only if they were made as it would make them
         # (a resume with another --duration or -p once reported the old runs as the new ones).
-        kept = (yaml.safe_load(plan_path.read_text()) or {}).get("settings") or {}
+        earlier_plan = yaml.safe_load(plan_path.read_text()) or {}
+        kept = earlier_plan.get("settings") or {}
+        kept_seeds = earlier_plan.get("seeds") or {}
         bases = {}
         earlier = {cell: _current(entry, bases) for cell, entry in kept.items() if cell in settings}
         clash = sorted(cell for cell in settings if cell in earlier and earlier[cell] != settings[cell])
@@ -263,9 +293,15 @@ def run_sweep(tasks, out, workers=1, scheduler=None, progress=True, limit=None, 
                                 f"({cell}: {earlier[cell]} there, {settings[cell]} now): choose another --out, "
                                 "or remove the folder to start again")
     (out / "traces").mkdir(parents=True, exist_ok=True)
+    seeds = {}
+    for t in tasks:
+        seeds.setdefault(f"{t.study}:{t.cell}", []).append(int(t.seed))
     plan_path.write_text(yaml.safe_dump(
         # (the settings of cells swept before and not now are kept: a later resume of them is checked too)
-        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks}), "settings": {**kept, **settings}},
+        # seeds: the seeds each cell was last swept with; runs of other seeds (a sweep.yaml whose
+        # first_seed has changed since) stay in runs.csv but are neither counted nor reported.
+        {"runs": len(tasks), "cells": sorted({f"{t.study}:{t.cell}" for t in tasks}), "settings": {**kept, **settings},
+         "seeds": {**kept_seeds, **{cell: sorted(v) for cell, v in seeds.items()}}},
         sort_keys=False))
     rows = {(r["study"], r["cell"], int(r["seed"])): r for r in read_rows(out / "runs.csv")}
     todo = [t for t in tasks if t.key not in rows]
@@ -379,10 +415,15 @@ def _write_table(path, keys, groups):
 
 
 def tables_of(out):
-    """{study: [(group key, rows)]} of a sweep folder's runs.csv."""
+    """{study: [(group key, rows)]} of a sweep folder's runs.csv: the runs of the seeds each cell
+    was last swept with (plan.yaml's seeds; _planned)."""
     rows = read_rows(pathlib.Path(out) / "runs.csv")
+    plan_path = pathlib.Path(out) / "plan.yaml"
+    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
     grouped = {}
     for r in rows:
+        if not _planned(plan, r):
+            continue
         if r["study"] == "trajectories":
             key = (r["case"], r["mode"])
         elif r["study"] == "factors":
