@@ -97,7 +97,24 @@ def one_run(case, seed, duration, mode, overrides):
     course = true_v[before, :2]
     angle = np.degrees(np.abs(np.arctan2(los[:, 0] * course[:, 1] - los[:, 1] * course[:, 0],
                                          np.sum(los * course, axis=1))))
-    return m, nees6, turning, (first, float(np.median(np.minimum(angle, 180.0 - angle))))
+    return m, nees6, turning, (first, float(np.median(np.minimum(angle, 180.0 - angle))),
+                               planner_phase(outcome.messages, auv.t[0] + first - 15.0, auv.t[0] + first))
+
+
+def planner_phase(messages, start, end) -> str:
+    """What flew the USV in [start, end] (sim time): the planner's most frequent phase over its
+    steps there (PlannerStatus: the mode, with the optimized mode's approach and the safe
+    pattern's homing told apart by the reason they give)."""
+    phases = []
+    for topic, _, msg in messages:
+        if topic != "/planner/status":
+            continue
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if start <= t <= end:
+            reason = msg.reason
+            phases.append("approach" if reason.startswith("approach") else
+                          "homing" if reason.startswith("homing") else msg.mode)
+    return max(set(phases), key=phases.count) if phases else "-"
 
 
 def first_nees_failure(times, nees6, nees_run: int = 5, probability: float = 0.999):
@@ -185,9 +202,10 @@ def main():
             print(f"{case} {variant:12s} RMSE {rmse:7.2f} m  diverged {diverged}/{len(runs)}  "
                   f"legs {band_text(nees[~turning])}  turns {band_text(nees[turning])}", flush=True)
             if args.failures:
-                print("    NEES test first failed at [s] (line of sight to the AUV's course [deg] over the 15 s "
-                      "before, 0 in line: trailing or ahead, 90 abeam; per seed, - held): "
-                      + " ".join("-" if f is None else f"{f[0]:.0f} ({f[1]:.0f})" for _, _, _, f in runs), flush=True)
+                print("    NEES test first failed at [s] (line of sight to the AUV's course [deg] and what flew the "
+                      "USV, over the 15 s before; 0 deg in line: trailing or ahead, 90 abeam; per seed, - held): "
+                      + " ".join("-" if f is None else f"{f[0]:.0f} ({f[1]:.0f}, {f[2]})" for _, _, _, f in runs),
+                      flush=True)
     if args.no_timing:
         return
     times = update_time()
