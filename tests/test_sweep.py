@@ -131,6 +131,50 @@ def test_a_study_runs_from_its_first_seed_paired_across_cells(tmp_path):
                          sweep_config=str(cfg))
 
 
+def test_a_sweep_config_not_of_sweep_yamls_form_is_refused_by_name(tmp_path):
+    """Badly shaped sweep configs (the second review's tracebacks): a clear ValueError each."""
+    import yaml
+    good = yaml.safe_load(sweep.default_sweep_path().read_text())
+    cfg = tmp_path / "sweep.yaml"
+    cases = {"empty": ("", "not a mapping"), "list": ("[1, 2]", "not a mapping"), "text": ("hello", "not a mapping"),
+             "section int": (dict(good, trajectories=5), "must be a mapping"),
+             "section null": (dict(good, trajectories=None), "must be a mapping"),
+             "runs text": (dict(good, trajectories=dict(good["trajectories"], runs="abc")), "runs 'abc'"),
+             "runs 0": (dict(good, trajectories=dict(good["trajectories"], runs=0)), "runs 0"),
+             "no duration": ({k: v for k, v in good.items() if k != "duration"}, "duration None"),
+             "no section": ({k: v for k, v in good.items() if k != "trajectories"}, "no trajectories section"),
+             "misspelt section": (dict({k: v for k, v in good.items() if k != "trajectories"},
+                                       trajectorie=good["trajectories"]), "unknown key.*trajectorie"),
+             "no cases": (dict(good, trajectories={k: v for k, v in good["trajectories"].items() if k != "cases"}),
+                          "missing cases")}
+    for name, (content, message) in cases.items():
+        cfg.write_text(content if isinstance(content, str) else yaml.safe_dump(content))
+        with pytest.raises(ValueError, match=message):
+            sweep.build_plan("trajectories", runs=1, cases=["case1"], modes=["straight"], sweep_config=str(cfg))
+    # With every study asked for, one the file leaves out is not run (no error).
+    cfg.write_text(yaml.safe_dump({k: v for k, v in good.items() if k != "planner_costs"}))
+    assert {t.study for t in sweep.build_plan("all", runs=1, cases=["case1"], duration=9,
+                                              sweep_config=str(cfg))} == {"trajectories", "factors", "estimators"}
+
+
+def test_a_resume_of_fewer_cells_keeps_the_others_planned(tmp_path):
+    """Two cells swept (one unfinished), then a resume of one cell only: the folder is still
+    incomplete (the second review: the report took it as done)."""
+    out = tmp_path / "fewer"
+    grid = ["--study", "trajectories", "--cases", "case1", "--runs", "2", "--duration", "30", "--no-progress",
+            "--no-figures"]
+    first = subprocess.run(["foa", "sweep", "--out", str(out), *grid, "--modes", "optimized", "straight", "--limit",
+                            "3"], capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stdout + first.stderr
+    again = subprocess.run(["foa", "sweep", "--out", str(out), *grid, "--modes", "optimized"], capture_output=True,
+                           text=True, timeout=300)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert sweep.completeness(out) == (3, 4)
+    refused = subprocess.run(["foa", "report", str(out), "--out", str(tmp_path / "r.md")], capture_output=True,
+                             text=True, timeout=120)
+    assert refused.returncode != 0 and "3 of 4 planned runs" in refused.stderr, refused.stdout + refused.stderr
+
+
 def test_moved_seeds_are_neither_counted_nor_reported(tmp_path):
     """A folder swept on seeds 5-6, then resumed after first_seed moved to 1000: the old runs
     do not make the new sweep look complete (the review's `foa report` wrote conclusions from 1

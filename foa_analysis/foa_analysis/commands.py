@@ -45,11 +45,13 @@ def add_sweep(sub) -> None:
                                      "resumable: per-run rows in OUT/runs.csv, aggregated tables, figures.")
     swp.add_argument("--out", required=True, help="sweep folder (re-run with the same folder to resume)")
     swp.add_argument("--study", choices=("all", "trajectories", "factors", "estimators", "planner_costs"), default="all",
-                     help="cases x trajectories (5.1), factor sweeps (5.2), or both")
+                     help="cases x trajectories (5.1), factor sweeps (5.2), the estimator comparison, the planner "
+                          "cost comparison, or all of them (those the sweep config has)")
     swp.add_argument("--runs", type=int, default=None, help="Monte Carlo runs per cell E (default from sweep.yaml)")
     swp.add_argument("--cases", nargs="+", help="subset of cases")
     swp.add_argument("--modes", nargs="+", help="subset of trajectories")
-    swp.add_argument("--factors", nargs="+", help="subset of factors (depth, window_size, loss, usv_accel, step_period)")
+    swp.add_argument("--factors", nargs="+", help="subset of factors (the sweep config's factors.sweeps; the default's: depth, window_size, "
+                          "loss, usv_accel, step_period)")
     swp.add_argument("--duration", type=float, help="sim time per run [s]")
     swp.add_argument("-p", "--set", action="append", metavar="SECTION.NAME=VALUE", help="override for every run")
     swp.add_argument("--config", help="run config YAML laid over foa_bringup/config/run.yaml (as foa run --config); "
@@ -237,7 +239,7 @@ def cmd_report(args) -> int:
     import pathlib
 
     from foa_analysis import report
-    from foa_analysis.sweep import completeness, unplanned_runs
+    from foa_analysis.sweep import completeness, unpaired_studies, unplanned_runs
 
     if not (pathlib.Path(args.sweep) / "runs.csv").exists():
         raise BadInput(f"{args.sweep} has no runs.csv (run foa sweep first)")
@@ -253,6 +255,10 @@ def cmd_report(args) -> int:
     left = unplanned_runs(args.sweep)
     if left:
         print(f"foa report: {left} runs in {args.sweep}/runs.csv are of seeds their cells were not last swept with "
-              "(sweep.yaml's first_seed changed since): left out", file=sys.stderr)
+              "(a first_seed or --runs changed since): left out", file=sys.stderr)
+    for study in unpaired_studies(args.sweep):
+        print(f"foa report: the {study} cells of {args.sweep} were last swept with different seeds: their paired "
+              "comparisons use only the seeds they share (sweep them again with one --runs and first_seed)",
+              file=sys.stderr)
     print(f"wrote {out}")
     return 0

@@ -295,7 +295,7 @@ def build(sweep_dir, out_path, figures_dir=None) -> str:
             cells_ = [aggregate(a), aggregate(b)]
             lines.append(f"| {case} | " + " | ".join(
                 f"{_fmt(v['rmse_position'])}" + (f" ({v['diverged_fraction']:.0%})" if v['diverged_fraction'] > 0 else "")
-                for v in cells_) + f" | {wins}/{len(seeds)} | {_fmt(_paired_p(pb, pa), 3)} |")
+                for v in cells_) + f" | {wins}/{len(seeds)} | {_fmt(_paired_p(pb, pa), 4)} |")
         lines.append("")
     timing = sweep_dir / "timing.csv"
     if timing.exists():

@@ -63,6 +63,48 @@ SECTION_KEYS = {"trajectories": {"runs", "first_seed", "cases", "modes"},
                 "planner_costs": {"runs", "first_seed", "mode", "cases", "costs"}}
 
 
+def _check_spec(spec, source, studies, explicit, duration) -> list:
+    """Refuse a sweep config that is not of sweep.yaml's form, naming what is wrong; returns the
+    studies to plan (those of `studies` the file has)."""
+    if not isinstance(spec, dict):
+        raise ValueError(f"sweep config {source}: not a mapping of sweep.yaml's form (duration, trajectories, "
+                         "factors, estimators, planner_costs)")
+    if duration is None and (isinstance(spec.get("duration"), bool)
+                             or not isinstance(spec.get("duration"), (int, float))):
+        raise ValueError(f"sweep config {source}: duration {spec.get('duration')!r} must be a number of seconds "
+                         "(or pass --duration)")
+    unknown = sorted(set(spec) - {"duration", *SECTION_KEYS})
+    if unknown:
+        raise ValueError(f"sweep config {source}: unknown key(s) {', '.join(map(str, unknown))} "
+                         f"(known: duration, {', '.join(SECTION_KEYS)})")
+    kept = []
+    for name in studies:
+        if name not in spec:
+            if explicit:
+                raise ValueError(f"sweep config {source} has no {name} section")
+            continue
+        section = spec[name]
+        if not isinstance(section, dict):
+            raise ValueError(f"sweep config {source}: {name} must be a mapping (runs, cases, ...), not {section!r}")
+        extra = sorted(set(section) - SECTION_KEYS[name])
+        if extra:
+            raise ValueError(f"sweep config {name}: unknown key(s) {', '.join(map(str, extra))} "
+                             f"(known: {', '.join(sorted(SECTION_KEYS[name]))})")
+        missing = sorted((SECTION_KEYS[name] - {"first_seed"}) - set(section))
+        if missing:
+            raise ValueError(f"sweep config {name}: missing {', '.join(missing)}")
+        runs = section["runs"]
+        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+            raise ValueError(f"sweep config {name}.runs {runs!r}: must be an integer >= 1")
+        for key in ("cases", "modes", "methods", "costs"):
+            if key in section and (not isinstance(section[key], list) or not section[key]):
+                raise ValueError(f"sweep config {name}.{key} {section[key]!r}: must be a non-empty list")
+        if name == "factors" and not isinstance(section["sweeps"], dict):
+            raise ValueError(f"sweep config factors.sweeps {section['sweeps']!r}: must be a mapping of factors")
+        kept.append(name)
+    return kept
+
+
 def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, overrides=None, duration=None,
                config=None, sweep_config=None):
     """The runs of a study: 'trajectories' (5.1), 'factors' (5.2), 'estimators', 'planner_costs'
@@ -76,16 +118,14 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
         for value in given or ():
             if value not in known:
                 raise ValueError(f"{option}: unknown {name} {value!r}{nearest(value, known)} (known: {', '.join(known)})")
-    spec = yaml.safe_load(pathlib.Path(sweep_config or default_sweep_path()).read_text())
-    for name, known in SECTION_KEYS.items():
-        unknown = sorted(set(spec.get(name) or {}) - known)
-        if unknown:
-            raise ValueError(f"sweep config {name}: unknown key(s) {', '.join(map(str, unknown))} "
-                             f"(known: {', '.join(sorted(known))})")
+    source = sweep_config or default_sweep_path()
+    spec = yaml.safe_load(pathlib.Path(source).read_text())
+    studies = ["trajectories", "factors", "estimators", "planner_costs"] if study == "all" else [study]
+    # (with 'all', a study the file leaves out is not run; one asked for by name must be there)
+    studies = _check_spec(spec, source, studies, explicit=study != "all", duration=duration)
     base = list(overrides or []) + [f"run.duration={spec['duration'] if duration is None else duration}"]
     config_path = str(config or runconfig.default_config_path())
     runconfig.apply_overrides(runconfig.load(config_path), base)    # refuse bad overrides now
-    studies = ["trajectories", "factors", "estimators", "planner_costs"] if study == "all" else [study]
     tasks = []
 
     def add(study_name, cell, case, mode, method, factor, value, extra, n):
@@ -119,13 +159,15 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
         for case in cases or s["cases"]:
             for method in s["methods"]:
                 add("estimators", f"{case}/{method}", case, s["mode"], method, "", "", [], runs or s["runs"])
-    if "planner_costs" in studies and "planner_costs" in spec:
+    if "planner_costs" in studies:
         s = spec["planner_costs"]
         for case in cases or s["cases"]:
             for cost in s["costs"]:
                 add("planner_costs", f"{case}/cost={cost}", case, s["mode"], "iterated_ekf", "cost", cost,
                     [f"planner.cost={cost}"], runs or s["runs"])
     if factors:
+        if "factors" not in spec:
+            raise ValueError("--factors: the sweep config has no factors section")
         unknown = set(factors) - set(spec["factors"]["sweeps"])
         if unknown:
             raise ValueError(f"unknown factors {sorted(unknown)} (known: {sorted(spec['factors']['sweeps'])})")
@@ -204,9 +246,27 @@ def completeness(out) -> tuple:
     if not plan_path.exists():
         return len(rows), None
     plan = yaml.safe_load(plan_path.read_text()) or {}
+    seeds = plan.get("seeds") or {}
+    if seeds:
+        # Every cell the folder was swept with, now or before (a resume of fewer cells does not
+        # make an unfinished one look done), at the seeds it was last swept with.
+        planned = {(cell, int(seed)) for cell, values in seeds.items() for seed in values}
+        done = sum(1 for r in rows if (f"{r['study']}:{r['cell']}", int(r["seed"])) in planned)
+        return done, len(planned)
     cells = set(plan.get("cells") or [])
-    done = sum(1 for r in rows if f"{r['study']}:{r['cell']}" in cells and _planned(plan, r)) if cells else len(rows)
+    done = sum(1 for r in rows if f"{r['study']}:{r['cell']}" in cells) if cells else len(rows)
     return done, int(plan.get("runs", 0))
+
+
+def unpaired_studies(out) -> list:
+    """The studies of a sweep folder whose cells were last swept with different seeds (their
+    paired comparisons use only the seeds the cells share)."""
+    plan_path = pathlib.Path(out) / "plan.yaml"
+    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
+    by_study = {}
+    for cell, values in (plan.get("seeds") or {}).items():
+        by_study.setdefault(cell.split(":", 1)[0], set()).add(tuple(sorted(int(v) for v in values)))
+    return sorted(study for study, sets in by_study.items() if len(sets) > 1)
 
 
 def unplanned_runs(out) -> int:
