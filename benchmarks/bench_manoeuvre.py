@@ -172,7 +172,8 @@ def main():
     ap.add_argument("--no-timing", action="store_true", help="skip the add_foa timing")
     ap.add_argument("--failures", action="store_true",
                     help="also print, per seed, the run time at which the NEES test first failed, and the "
-                         "geometry before it (the line of sight's angle to the AUV's course)")
+                         "geometry before it (the line of sight's angle to the AUV's course) and what flew the USV "
+                         "then (the planner's mode or phase: approach, homing, safe_pattern, ...)")
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (the figures do not depend on it)")
     args = ap.parse_args()
     for spec in args.variant:
