@@ -48,10 +48,5 @@ fi
 
 # DDS stays on loopback unless the user already chose a discovery range.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-# Fast DDS over UDP (loopback) only, not its shared-memory transport, unless the user chose:
-# a ROS process killed mid-run (Ctrl-C, kill, a crash) can leave /dev/shm/fastrtps_port* locked,
-# and every later participant on the machine then hangs in its creation (eProsima/Fast-DDS
-# issue 1144; seen here: a killed test run hung the next one's nodes in rclpy's Node()).
-export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}"
 export FOA_ROOT="$_foa_root"
 unset _foa_nounset _foa_ws _foa_root _foa_venv _foa_pyver _foa_ld _d

@@ -16,9 +16,6 @@ INSTALL_SPACE = REPO_ROOT / "ros2_ws" / "install"
 # DDS stays on loopback, in a domain of this test run's own (bag-free tests may run beside
 # other ROS processes on the machine).
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# Fast DDS over UDP only: a participant killed on purpose by a test (or any other ROS process
-# killed on the machine) cannot leave a shared-memory lock that hangs the next one (env.sh says why).
-os.environ["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
 
 
 _LEASES = []

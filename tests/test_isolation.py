@@ -184,24 +184,3 @@ def test_replay_refuses_a_stranger(strangers):
     returncode, stdout, stderr = strangers["replay"]
     assert returncode == 2, stdout + stderr
     assert "stranger" in stderr and "intruder" in stderr and "Traceback" not in stderr
-
-
-def test_fast_dds_runs_over_udp_only_unless_the_user_chose(tmp_path):
-    """env.sh and `foa` keep Fast DDS off its shared-memory transport (a ROS process killed
-    mid-run can leave /dev/shm/fastrtps_port* locked, and every later participant on the
-    machine hangs in its creation: a killed test run did that to the next one here), and keep
-    a transport the user chose."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    env = {k: v for k, v in os.environ.items() if k != "FASTDDS_BUILTIN_TRANSPORTS"}
-    env["FOA_ENV_QUIET"] = "1"
-    for given, expected in ((None, "UDPv4"), ("SHM", "SHM")):
-        run_env = dict(env, **({} if given is None else {"FASTDDS_BUILTIN_TRANSPORTS": given}))
-        shell = subprocess.run(["bash", "-c", f"source {root}/ros2_ws/env.sh && echo $FASTDDS_BUILTIN_TRANSPORTS"],
-                               env=run_env, capture_output=True, text=True, timeout=60)
-        assert shell.stdout.strip() == expected, shell.stdout + shell.stderr
-        # (foa info of a missing bag: refused with exit 2, after main() has set the default)
-        cli = subprocess.run(["python", "-c", "import os, sys; from foa_bringup import cli; "
-                              f"code = cli.main(['info', '{tmp_path}/no_such_bag']); "
-                              "print(code, os.environ.get('FASTDDS_BUILTIN_TRANSPORTS'))"],
-                             env=run_env, capture_output=True, text=True, timeout=60)
-        assert cli.stdout.split()[-2:] == ["2", expected], cli.stdout + cli.stderr

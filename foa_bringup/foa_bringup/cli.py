@@ -665,9 +665,6 @@ def main(argv=None) -> int:
     from foa_common.params import ParameterError
 
     args = build_parser().parse_args(argv)
-    # Fast DDS over UDP only unless the user chose (ros2_ws/env.sh says why): set before any
-    # participant is created, for this process and the node processes it starts.
-    os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
     try:
         return args.func(args)
     except (BadInput, ConfigError, IsolationError, ParameterError) as exc:
@@ -679,6 +676,8 @@ def main(argv=None) -> int:
         return 130
     except BrokenPipeError:
         # `foa info BAG | head`: the reader left; say nothing more (as a Unix tool does).
+        import os
+
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
 
