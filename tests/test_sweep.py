@@ -136,7 +136,7 @@ def test_a_sweep_config_not_of_sweep_yamls_form_is_refused_by_name(tmp_path):
     import yaml
     good = yaml.safe_load(sweep.default_sweep_path().read_text())
     cfg = tmp_path / "sweep.yaml"
-    cases = {"empty": ("", "not a mapping"), "list": ("[1, 2]", "not a mapping"), "text": ("hello", "not a mapping"),
+    cases = {"broken yaml": ("trajectories: [runs: 1", "sweep.yaml: not valid YAML"), "empty": ("", "not a mapping"), "list": ("[1, 2]", "not a mapping"), "text": ("hello", "not a mapping"),
              "section int": (dict(good, trajectories=5), "must be a mapping"),
              "section null": (dict(good, trajectories=None), "must be a mapping"),
              "runs text": (dict(good, trajectories=dict(good["trajectories"], runs="abc")), "runs 'abc'"),

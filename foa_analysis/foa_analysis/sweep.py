@@ -119,7 +119,10 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
             if value not in known:
                 raise ValueError(f"{option}: unknown {name} {value!r}{nearest(value, known)} (known: {', '.join(known)})")
     source = sweep_config or default_sweep_path()
-    spec = yaml.safe_load(pathlib.Path(source).read_text())
+    try:
+        spec = yaml.safe_load(pathlib.Path(source).read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"sweep config {source}: not valid YAML ({exc})".replace("\n", " ")) from None
     studies = ["trajectories", "factors", "estimators", "planner_costs"] if study == "all" else [study]
     # (with 'all', a study the file leaves out is not run; one asked for by name must be there)
     studies = _check_spec(spec, source, studies, explicit=study != "all", duration=duration)
