@@ -84,9 +84,10 @@ def one_run(case, seed, duration, mode, overrides):
     nees6 = metrics.nees(err, est.cov)
     rate = metrics.turn_rates_from_velocity(auv.t, auv.v)
     turning = np.abs(np.interp(est.t, auv.t[1:], rate)) > TURNING
-    first = first_nees_failure(est.t - auv.t[0], nees6)
-    if first is None:
+    failed_at = metrics.nees_failure_index(nees6)
+    if failed_at is None:
         return m, nees6, turning, None
+    first = float(est.t[failed_at] - auv.t[0])
     # The geometry before the failure: the angle between the AUV's true course and the
     # horizontal line of sight from the USV (0: the USV trails it in line, where the FOA sees
     # the AUV's speed but not its heading; 90: abeam), median over the 15 s before.
@@ -115,18 +116,6 @@ def planner_phase(messages, start, end) -> str:
             phases.append("approach" if reason.startswith("approach") else
                           "homing" if reason.startswith("homing") else msg.mode)
     return max(set(phases), key=phases.count) if phases else "-"
-
-
-def first_nees_failure(times, nees6, nees_run: int = 5, probability: float = 0.999):
-    """The run time [s] at which model.md's NEES test (foa_analysis.metrics.diverged: NEES6
-    above its 99.9 % point for nees_run consecutive estimates) first fails, or None."""
-    bound = metrics.chi_square.ppf(probability, 6)
-    run = 0
-    for t, value in zip(times, nees6):
-        run = run + 1 if value > bound else 0
-        if run >= nees_run:
-            return float(t)
-    return None
 
 
 def band_text(values):

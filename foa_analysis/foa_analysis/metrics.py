@@ -83,6 +83,18 @@ def turn_rates_from_velocity(t, velocity):
     return wrap(np.diff(course)) / np.diff(np.asarray(t, dtype=float))
 
 
+def nees_failure_index(nees6, nees_run: int = 5, probability: float = 0.999):
+    """Index of the estimate at which model.md's NEES test first fails (NEES6 above its
+    `probability` point for `nees_run` consecutive estimates), or None."""
+    bound = chi_square.ppf(probability, 6)
+    run = 0
+    for k, value in enumerate(np.asarray(nees6, dtype=float)):
+        run = run + 1 if value > bound else 0
+        if run >= nees_run:
+            return k
+    return None
+
+
 def diverged(ae_pos, nees6, final_error_limit: float, nees_run: int = 5, probability: float = 0.999):
     """(diverged, reason) for one run."""
     ae_pos = np.asarray(ae_pos, dtype=float)
@@ -90,12 +102,9 @@ def diverged(ae_pos, nees6, final_error_limit: float, nees_run: int = 5, probabi
         return True, "no estimate"
     if not np.all(np.isfinite(ae_pos)):
         return True, "non-finite estimate"
-    bound = chi_square.ppf(probability, 6)
-    run = 0
-    for value in np.asarray(nees6, dtype=float):
-        run = run + 1 if value > bound else 0
-        if run >= nees_run:
-            return True, f"NEES above the {probability:.1%} bound ({bound:.1f}) for {nees_run} consecutive estimates"
+    if nees_failure_index(nees6, nees_run, probability) is not None:
+        bound = chi_square.ppf(probability, 6)
+        return True, f"NEES above the {probability:.1%} bound ({bound:.1f}) for {nees_run} consecutive estimates"
     if ae_pos[-1] > final_error_limit:
         return True, f"final position error {ae_pos[-1]:.1f} m > {final_error_limit} m"
     return False, ""

@@ -93,9 +93,10 @@ def _check_spec(spec, source, studies, explicit, duration) -> list:
         missing = sorted((SECTION_KEYS[name] - {"first_seed"}) - set(section))
         if missing:
             raise ValueError(f"sweep config {name}: missing {', '.join(missing)}")
-        runs = section["runs"]
-        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-            raise ValueError(f"sweep config {name}.runs {runs!r}: must be an integer >= 1")
+        for key, low in (("runs", 1), ("first_seed", 0)):
+            value = section.get(key, low)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"sweep config {name}.{key} {value!r}: must be an integer >= {low}")
         for key in ("cases", "modes", "methods", "costs"):
             if key in section and (not isinstance(section[key], list) or not section[key]):
                 raise ValueError(f"sweep config {name}.{key} {section[key]!r}: must be a non-empty list")
@@ -132,11 +133,9 @@ def build_plan(study="all", runs=None, cases=None, modes=None, factors=None, ove
     tasks = []
 
     def add(study_name, cell, case, mode, method, factor, value, extra, n):
-        # Seeds first_seed .. first_seed + n - 1 (sweep.yaml, per study; 0 where unset): the
-        # same seeds in every cell of a study, so its cells are paired by seed.
+        # Seeds first_seed .. first_seed + n - 1 (sweep.yaml, per study; 0 where unset; checked
+        # by _check_spec): the same seeds in every cell of a study, so its cells are paired by seed.
         first = spec[study_name].get("first_seed", 0)
-        if isinstance(first, bool) or not isinstance(first, int) or first < 0:
-            raise ValueError(f"sweep config {study_name}.first_seed {first!r}: must be an integer >= 0")
         for seed in range(first, first + n):
             tasks.append(RunTask(study_name, cell, case, mode, method, factor, str(value), seed,
                                  tuple(base + [f"run.case={case}", f"run.mode={mode}",
@@ -261,11 +260,16 @@ def completeness(out) -> tuple:
     return done, int(plan.get("runs", 0))
 
 
+def _read_plan(out) -> dict:
+    """OUT/plan.yaml ({} without one)."""
+    plan_path = pathlib.Path(out) / "plan.yaml"
+    return (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
+
+
 def unpaired_studies(out) -> list:
     """The studies of a sweep folder whose cells were last swept with different seeds (their
     paired comparisons use only the seeds the cells share)."""
-    plan_path = pathlib.Path(out) / "plan.yaml"
-    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
+    plan = _read_plan(out)
     by_study = {}
     for cell, values in (plan.get("seeds") or {}).items():
         by_study.setdefault(cell.split(":", 1)[0], set()).add(tuple(sorted(int(v) for v in values)))
@@ -275,10 +279,8 @@ def unpaired_studies(out) -> list:
 def unplanned_runs(out) -> int:
     """Runs in OUT/runs.csv whose seed is not one their cell was last swept with (left out of
     the tables and the report)."""
-    out = pathlib.Path(out)
-    plan_path = out / "plan.yaml"
-    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
-    return sum(not _planned(plan, r) for r in read_rows(out / "runs.csv"))
+    plan = _read_plan(out)
+    return sum(not _planned(plan, r) for r in read_rows(pathlib.Path(out) / "runs.csv"))
 
 
 def _planned(plan: dict, row) -> bool:
@@ -481,8 +483,7 @@ def tables_of(out):
     """{study: [(group key, rows)]} of a sweep folder's runs.csv: the runs of the seeds each cell
     was last swept with (plan.yaml's seeds; _planned)."""
     rows = read_rows(pathlib.Path(out) / "runs.csv")
-    plan_path = pathlib.Path(out) / "plan.yaml"
-    plan = (yaml.safe_load(plan_path.read_text()) or {}) if plan_path.exists() else {}
+    plan = _read_plan(out)
     grouped = {}
     for r in rows:
         if not _planned(plan, r):
